@@ -1,4 +1,4 @@
-"""World matrices of big trees: xformtree.compose vs a Python loop, trimesh, USD, a matmul floor.
+"""World matrices of big trees: our composition vs a Python loop, trimesh, USD, a matmul floor.
 
 Run: .venv/bin/python bench/compose.py [--sizes 100000 1000000] [--repeat 3] [--usd-max N]
      [--trimesh-sample K] [--no-yaml]
@@ -42,8 +42,8 @@ from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from xformtree.compose import ComposePlan, world_from_local  # noqa: E402
-from xformtree.ops import trs_matrices  # noqa: E402
+from xformtree.scene.compose import ComposePlan, world_from_local  # noqa: E402
+from xformtree.transform.ops import trs_matrices  # noqa: E402
 
 
 def random_tree(n: int, max_depth: int, rng: np.random.Generator) -> np.ndarray:

@@ -1,6 +1,6 @@
 """Benchmark: baking transforms into meshes, and `xft batch`, against peers in one run.
 
-1. Baking a 1M- and a 10M-vertex mesh (2 faces per vertex, float64) with xformtree.bake
+1. Baking a 1M- and a 10M-vertex mesh (2 faces per vertex, float64) with xformtree.mesh.bake
    vs trimesh's ``Trimesh.apply_transform`` (without cached normals, with cached vertex
    normals, and with a mirror that flips the winding) and vs the memory bound: a numpy copy
    of the same arrays (vertices + normals, + faces when the winding flips).
@@ -35,13 +35,13 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from xformtree.bake import bake
-from xformtree.batch import BatchTransform, plan_batch, run_batch
-from xformtree.meshio import Mesh
+from xformtree.jobs.batch import BatchTransform, plan_batch, run_batch
+from xformtree.mesh.bake import bake
+from xformtree.mesh.formats import Mesh
 
 SHIM = (
     "import sys; from xformtree_cli.main import COMMANDS, main; "
-    "COMMANDS.setdefault('batch', ('xformtree_cli.batch:batch', 'batch')); "
+    "COMMANDS.setdefault('batch', ('xformtree_cli.commands.batch:batch', 'batch')); "
     "sys.argv[0] = 'xft'; main()"
 )
 

@@ -26,8 +26,8 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
-from xformtree.euler import quat_from_euler  # noqa: E402
-from xformtree.rotation_matrix import matrix_from_quat  # noqa: E402
+from xformtree.rotation.euler import quat_from_euler  # noqa: E402
+from xformtree.rotation.matrix import matrix_from_quat  # noqa: E402
 
 XFT = str(Path(sys.executable).with_name("xft"))
 

@@ -1,4 +1,4 @@
-"""Reading a big USD stage: xformtree.usdscene vs pxr's own UsdGeom.XformCache loop.
+"""Reading a big USD stage: xformtree.io.usd.read vs pxr's own UsdGeom.XformCache loop.
 
 Run: .venv/bin/python bench/usd.py [--prims 100000] [--repeat 3] [--file out/bench_usd.usdc]
 
@@ -37,7 +37,7 @@ from typing import Any  # noqa: E402
 import numpy as np  # noqa: E402
 from pxr import Gf, Sdf, Usd, UsdGeom  # noqa: E402
 
-from xformtree import usdscene  # noqa: E402
+from xformtree.io.usd import read as usdscene  # noqa: E402
 
 ROOTS = 8
 OP_ORDER = ["xformOp:translate", "xformOp:rotateXYZ", "xformOp:scale"]

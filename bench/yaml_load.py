@@ -1,4 +1,4 @@
-"""YAML scene loading: xformtree.yamlio vs PyYAML's CSafeLoader vs libyaml's bare event parse.
+"""YAML scene loading: xformtree's parser vs PyYAML's CSafeLoader vs libyaml's bare event parse.
 
 Run: .venv/bin/python bench/yaml_load.py [--frames N] [--repeat K] [--keep FILE]
 
@@ -6,7 +6,7 @@ Generates a realistic scene file in SPEC.md's YAML format (a ``frames:`` list mi
 ``children`` and flat ``parent:`` entries, TRS keys with flow lists, some ``ops`` and
 ``keyframes``; 100k frames is ~17 MB), then times, each the best of K runs on the same text:
 
-- ``load_yaml``                 xformtree.yamlio.load_yaml (the path it takes is printed)
+- ``load_yaml``                 xformtree.io.yaml.parser.load_yaml (the path it takes is printed)
 - ``… exact loader``            the libyaml-event loader alone (what a declined file costs)
 - ``load_yaml + first loc()``   the fast path, then the lazy locations (an error report)
 - ``CSafeLoader``               ``yaml.load(text, Loader=yaml.CSafeLoader)`` (PyYAML, libyaml)
@@ -30,8 +30,8 @@ from collections.abc import Callable
 import yaml
 import yaml._yaml
 
-from xformtree import yamlio
 from xformtree.errors import XformtreeError
+from xformtree.io.yaml import parser as yamlio
 
 MESHES = ["body", "wheel", "door", "seat", "lamp", "bolt", "panel", "gear", "arm", "hinge"]
 

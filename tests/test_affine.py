@@ -1,4 +1,4 @@
-"""xformtree.affine against hand-written matrices, numpy, scipy and transforms3d."""
+"""xformtree.transform.affine against hand-written matrices, numpy, scipy and transforms3d."""
 
 from __future__ import annotations
 
@@ -11,7 +11,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from xformtree.affine import (
+from xformtree.errors import XformtreeError
+from xformtree.transform.affine import (
     Decomposition,
     check_affine,
     compose,
@@ -32,7 +33,6 @@ from xformtree.affine import (
     transform_vectors,
     translate,
 )
-from xformtree.errors import XformtreeError
 
 RNG_SEED = 20240611
 

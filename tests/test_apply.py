@@ -1,4 +1,4 @@
-"""``xft apply`` (xformtree.apply, xformtree_cli.apply).
+"""``xft apply`` (xformtree.jobs.apply, xformtree_cli.commands.apply).
 
 Expected values are computed here: the scenes' world matrices by hand (rotation matrices
 written out below, products in numpy) and checked against the scene first, the source
@@ -22,14 +22,14 @@ import trimesh
 from click.testing import CliRunner
 
 from hand import rx, ry, rz, sc, tr
-from xformtree_cli.apply import apply as apply_command
+from xformtree_cli.commands.apply import apply as apply_command
 from xformtree_cli.main import XformtreeGroup
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLES = ROOT / "samples"
 FORMATS = ["glb", "gltf", "obj", "ply", "stl", "off", "usda", "usdc", "usd"]
 USD = {"usda", "usdc", "usd"}
-HAS_USD_SCENES = importlib.util.find_spec("xformtree.usdscene") is not None
+HAS_USD_SCENES = importlib.util.find_spec("xformtree.io.usd.read") is not None
 needs_usd_scenes = pytest.mark.skipif(not HAS_USD_SCENES, reason="USD scene reader not built yet")
 
 # The command under test inside the real root group (its error handler and exit codes), so
@@ -667,7 +667,7 @@ def test_output_folder_that_is_a_file(scene_file, tmp_path):
 
 
 def test_library_report(scene_file, tmp_path):
-    from xformtree.apply import apply_scene
+    from xformtree.jobs.apply import apply_scene
 
     report = apply_scene(scene_file, tmp_path / "all.usda", merge=True, time=1.0)
     assert report.mode == "merge" and len(report.written) == 1
@@ -686,7 +686,7 @@ def test_real_process_data_on_no_stdout(scene_file, tmp_path):
     stderr."""
     code = (
         "import sys; from xformtree_cli.main import XformtreeGroup;"
-        "from xformtree_cli.apply import apply;"
+        "from xformtree_cli.commands.apply import apply;"
         "g = XformtreeGroup(name='xft', commands={'apply': apply});"
         f"g.main(['apply', {str(scene_file)!r}, '-o', {str(tmp_path / 'o')!r}, '--to', 'ply'])"
     )

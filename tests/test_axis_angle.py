@@ -7,7 +7,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from quat_helpers import assert_quat_equiv, wxyz
-from xformtree.axis_angle import (
+from xformtree.errors import XformtreeError
+from xformtree.rotation.axis_angle import (
     axis_angle_from_matrix,
     axis_angle_from_quat,
     matrix_from_axis_angle,
@@ -17,7 +18,6 @@ from xformtree.axis_angle import (
     rotvec_from_matrix,
     rotvec_from_quat,
 )
-from xformtree.errors import XformtreeError
 
 PI = np.pi
 

@@ -1,4 +1,4 @@
-"""Baking a 4x4 into a mesh (xformtree.bake).
+"""Baking a 4x4 into a mesh (xformtree.mesh.bake).
 
 Expected values are computed here independently: homogeneous ``M @ [v, 1]`` with plain
 numpy, normals checked by geometry (perpendicular to the transformed edges of flat faces),
@@ -15,15 +15,15 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from xformtree.bake import (
+from xformtree.errors import XformtreeError
+from xformtree.mesh.bake import (
     bake,
     reverse_winding,
     reversed_corner_order,
     transform_normals_fast,
     transform_points_fast,
 )
-from xformtree.errors import XformtreeError
-from xformtree.meshio import Mesh
+from xformtree.mesh.formats import Mesh
 
 
 def homogeneous(m: np.ndarray, v: np.ndarray) -> np.ndarray:

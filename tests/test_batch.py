@@ -1,4 +1,4 @@
-"""``xft batch`` and xformtree.batch: the transform, planning, outputs, failures.
+"""``xft batch`` and xformtree.jobs.batch: the transform, planning, outputs, failures.
 
 Expected outputs are computed here per file with numpy from the flags (the matrices are
 written out by hand below) and compared with the outputs read by trimesh and pxr directly,
@@ -21,9 +21,9 @@ import trimesh
 from click.testing import CliRunner
 from scipy.spatial import cKDTree
 
-from xformtree import atomic
-from xformtree.batch import BatchTransform, plan_batch, up_axis_matrix
 from xformtree.errors import XformtreeError
+from xformtree.io import atomic
+from xformtree.jobs.batch import BatchTransform, plan_batch, up_axis_matrix
 from xformtree_cli import main as cli_main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -426,7 +426,7 @@ def test_help_documents_the_order():
     reason="the crashing reader is patched in before the workers fork",
 )
 def test_a_crashing_worker_fails_only_its_file(assets, tmp_path, monkeypatch):
-    import xformtree.meshio as meshio
+    import xformtree.mesh.formats as meshio
 
     real_read = meshio.read_mesh_file
 
@@ -453,7 +453,7 @@ def test_a_crashing_worker_fails_only_its_file(assets, tmp_path, monkeypatch):
 def test_outputs_are_flushed_in_groups_before_their_rename(assets, tmp_path, monkeypatch):
     """Default fsync: each group's temporaries are flushed (one sync_files call for the
     group, not one fsync per file) while no final name exists yet, then renamed."""
-    from xformtree import batch as lib
+    from xformtree.jobs import batch as lib
 
     monkeypatch.setattr(lib, "GROUP_FILES", 3)
     monkeypatch.setattr(lib, "GROUP_SECONDS", 1e9)
@@ -487,7 +487,7 @@ def test_no_fsync_flushes_nothing(assets, tmp_path, monkeypatch):
     monkeypatch.setattr(atomic, "sync_files", lambda paths: calls.append(list(paths)))
     monkeypatch.setattr(atomic, "_fsync_file", lambda p: calls.append(p))
     plan = plan_batch([str(assets / "**" / "*.ply")], tmp_path / "o", BatchTransform(), fsync=False)
-    from xformtree.batch import run_batch
+    from xformtree.jobs.batch import run_batch
 
     assert all(r.status == "ok" for r in run_batch(plan))
     assert calls == []
@@ -496,7 +496,7 @@ def test_no_fsync_flushes_nothing(assets, tmp_path, monkeypatch):
 def test_a_rename_refused_at_commit_fails_only_that_file(tmp_path, monkeypatch):
     """An output that appears between the write and the group's commit (another process)
     is not overwritten without --overwrite: that file fails, the others are written."""
-    from xformtree.batch import FileTask, process_files
+    from xformtree.jobs.batch import FileTask, process_files
 
     src = tmp_path / "in"
     src.mkdir()
@@ -533,7 +533,7 @@ def test_a_failed_flush_fails_its_group_and_renames_nothing(assets, tmp_path, mo
     monkeypatch.setattr(atomic, "sync_files", eio)
     out = tmp_path / "out"
     plan = plan_batch([str(assets / "**" / "*.ply")], out, BatchTransform())
-    from xformtree.batch import run_batch
+    from xformtree.jobs.batch import run_batch
 
     results = run_batch(plan)
     assert results and all(r.status == "failed" for r in results)

@@ -22,7 +22,7 @@ import pytest
 import trimesh
 from scipy.spatial import cKDTree
 
-from xformtree.atomic import TEMP_MARK
+from xformtree.io.atomic import TEMP_MARK
 
 # The installed console script.
 XFT = str(Path(sys.executable).with_name("xft"))

@@ -1,4 +1,4 @@
-"""``xformtree.check`` and ``xft check``: errors vs warnings, locations, exit codes.
+"""``xformtree.scene.check`` and ``xft check``: errors vs warnings, locations, exit codes.
 
 Each fixture states what is wrong with it; the thresholds (0.1° from a gimbal lock) are
 SPEC-level numbers written out here, and the expected locations are found in the fixture
@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from xformtree.check import check_scene
+from xformtree.scene.check import check_scene
 
 XFT = Path(sys.executable).with_name("xft")
 ROOT = Path(__file__).resolve().parent.parent

@@ -26,8 +26,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from xformtree_cli import _format
 from xformtree_cli.main import main
+from xformtree_cli.render import format as _format
 
 XFT = Path(sys.executable).with_name("xft")
 TIMEOUT = 60

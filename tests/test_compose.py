@@ -1,4 +1,4 @@
-"""xformtree.compose: world = world[parent]·local, against hand computation, a per-node
+"""xformtree.scene.compose: world = world[parent]·local, against hand computation, a per-node
 reference loop written here, and USD's UsdGeom.XformCache."""
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from xformtree.compose import ComposePlan, depths, world_from_local
 from xformtree.errors import XformtreeError
+from xformtree.scene.compose import ComposePlan, depths, world_from_local
 
 
 def reference_world(parents: np.ndarray, local: np.ndarray) -> np.ndarray:

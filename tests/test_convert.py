@@ -1,4 +1,4 @@
-"""``xft convert`` and xformtree.convert: YAML -> USD, USD -> YAML, without losing a transform.
+"""``xft convert`` and xformtree.jobs.convert: YAML -> USD, USD -> YAML, without losing a transform.
 
 The oracle for every written stage is pxr itself: UsdGeom.XformCache's world matrix of each
 prim (transposed from USD's row-vector layout, once, in ``usd_world`` below) must equal the
@@ -23,8 +23,8 @@ pxr = pytest.importorskip("pxr")
 from pxr import Gf, Usd, UsdGeom  # noqa: E402
 
 import xformtree  # noqa: E402
-from xformtree.convert import convert  # noqa: E402
 from xformtree.errors import XformtreeError  # noqa: E402
+from xformtree.jobs.convert import convert  # noqa: E402
 from xformtree_cli import main as cli_main  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -880,7 +880,7 @@ def test_mesh_files_removed_when_the_yaml_write_fails(tmp_path, monkeypatch):
     m.CreateFaceVertexCountsAttr([3])
     m.CreateFaceVertexIndicesAttr([0, 1, 2])
     stage.GetRootLayer().Save()
-    from xformtree import yamlwrite
+    from xformtree.io.yaml import write as yamlwrite
 
     def fail(*args, **kwargs):
         raise OSError(28, "No space left on device")

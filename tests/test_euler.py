@@ -18,7 +18,7 @@ from scipy.spatial.transform import Rotation
 
 from quat_helpers import assert_quat_equiv, wxyz
 from xformtree.errors import XformtreeError
-from xformtree.euler import (
+from xformtree.rotation.euler import (
     SEQUENCES,
     EulerSeq,
     euler_from_matrix,
@@ -27,7 +27,7 @@ from xformtree.euler import (
     parse_seq,
     quat_from_euler,
 )
-from xformtree.quaternion import quat_wxyz_from_xyzw, quat_xyzw_from_wxyz
+from xformtree.rotation.quaternion import quat_wxyz_from_xyzw, quat_xyzw_from_wxyz
 
 SEQS = ["xyz", "xzy", "yxz", "yzx", "zxy", "zyx", "xyx", "xzx", "yxy", "yzy", "zxz", "zyz"]
 CASES = [(seq, ext) for seq in SEQS for ext in (True, False)]

@@ -24,9 +24,9 @@ import transforms3d.euler as t3d_euler
 from scipy.spatial.transform import Rotation
 
 from xformtree.errors import XformtreeError
-from xformtree.explain import explain_rotation
-from xformtree.rotations import Conventions
-from xformtree_cli._explain_format import format_explain
+from xformtree.rotation.dialects import explain_rotation
+from xformtree.rotation.registry import Conventions
+from xformtree_cli.render.explain import format_explain
 
 AXES12 = ["xyz", "xzy", "yxz", "yzx", "zxy", "zyx", "xyx", "xzx", "yxy", "yzy", "zxz", "zyz"]
 SCIPY_NAMES = AXES12 + [a.upper() for a in AXES12]

@@ -447,7 +447,7 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
     printed by Python's default hook to stderr. pytest's own warning capture would hide
     the latter, so it is written out here as Python would."""
     from xformtree.errors import XformtreeWarning
-    from xformtree_cli import _errors
+    from xformtree_cli import errors as _errors
 
     if issubclass(category, XformtreeWarning):
         _errors.warn(str(message))

@@ -50,7 +50,7 @@ def test_rot_imports_no_heavy_module(tmp_path):
     proc, report = run_entry_point(tmp_path, "rot", "euler", "quat", "90", "0", "0")
     assert proc.stdout == "0.707107 0.707107 0 0\n", proc.stderr
     assert report["code"] == 0
-    assert "xformtree.rotations" in report["modules"]  # the hook really saw the run
+    assert "xformtree.rotation.registry" in report["modules"]  # the hook really saw the run
     assert heavy_in(report["modules"]) == []
 
 
@@ -71,5 +71,5 @@ def test_scene_inspection_imports_no_heavy_module(tmp_path, command):
     proc, report = run_entry_point(tmp_path, command, SCENE)
     assert report["code"] == 0, proc.stderr
     assert "/a/b" in proc.stdout or "└── b" in proc.stdout, proc.stdout
-    assert "xformtree.scene" in report["modules"]  # the hook really saw a scene load
+    assert "xformtree.scene.model" in report["modules"]  # the hook really saw a scene load
     assert heavy_in(report["modules"]) == []

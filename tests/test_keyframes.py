@@ -1,4 +1,4 @@
-"""xformtree.keyframes: keys at key times, linear channels, SLERP (against scipy's Slerp and
+"""keyframes: keys at key times, linear channels, SLERP (against scipy's Slerp and
 angles measured here), clamping, many tracks at once."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import pytest
 from scipy.spatial.transform import Rotation, Slerp
 
 from xformtree.errors import XformtreeError
-from xformtree.keyframes import Track, TrackSet, sample_tracks
+from xformtree.transform.keyframes import Track, TrackSet, sample_tracks
 
 
 def quat_z(deg: float) -> list[float]:

@@ -1,4 +1,4 @@
-"""Mesh I/O (xformtree.meshio) and atomic writes (xformtree.atomic).
+"""Mesh I/O (xformtree.mesh.formats) and atomic writes (xformtree.io.atomic).
 
 Every format: a baked mesh is written, read back, and its triangle corners compared with
 ``M @ [v, 1]`` computed here with numpy (float32 formats to float32 precision); UVs,
@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 import trimesh
 
-from xformtree import atomic
-from xformtree.bake import bake
 from xformtree.errors import XformtreeError
-from xformtree.meshio import (
+from xformtree.io import atomic
+from xformtree.mesh.bake import bake
+from xformtree.mesh.formats import (
     FORMATS,
     Asset,
     Mesh,

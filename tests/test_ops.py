@@ -1,4 +1,4 @@
-"""xformtree.ops: every op kind against hand-written matrices, scipy, transforms3d and USD."""
+"""transform ops: every op kind against hand-written matrices, scipy, transforms3d and USD."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from scipy.spatial.transform import Rotation
 
 from hand import rx, ry, rz, sc, tr
 from xformtree.errors import XformtreeError
-from xformtree.ops import (
+from xformtree.transform.ops import (
     ROTATE_ORDERS,
     Op,
     euler_quat_about_xyz,

@@ -1,4 +1,4 @@
-"""``xft plot`` / ``xformtree.plot``: pictures that draw the right thing in the right place.
+"""``xft plot`` / ``xformtree.plot.figure``: pictures that draw the right thing in the right place.
 
 Expected positions are hand computations from the sample files (written out below) or USD's
 UsdGeom.XformCache; they are projected with the camera the picture reports
@@ -25,7 +25,7 @@ from PIL import Image
 
 import xformtree
 from xformtree.errors import XformtreeError
-from xformtree.plot import (
+from xformtree.plot.figure import (
     animate_scene,
     camera_rotation,
     fit_camera,
@@ -34,7 +34,7 @@ from xformtree.plot import (
     parse_view,
     plot_scene,
 )
-from xformtree.scene import Scene
+from xformtree.scene.model import Scene
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLES = ROOT / "samples"
@@ -273,7 +273,7 @@ def test_meshes_are_drawn_on_their_frames(tmp_path):
 
 
 @pytest.mark.skipif(
-    importlib.util.find_spec("xformtree.usdscene") is None, reason="USD reader (issue 4)"
+    importlib.util.find_spec("xformtree.io.usd.read") is None, reason="USD reader (issue 4)"
 )
 def test_usd_scene_frames_and_meshes(tmp_path):
     from pxr import Usd, UsdGeom
@@ -471,7 +471,7 @@ def test_cli_subprocess_png_and_gif(tmp_path):
 
 
 def test_importing_plot_does_not_import_matplotlib():
-    code = "import sys, xformtree.plot; print('matplotlib' in sys.modules)"
+    code = "import sys, xformtree.plot.figure; print('matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.stdout.strip() == "False", out.stderr
 

@@ -1,4 +1,4 @@
-"""``xformtree.points`` and ``xft points``: points (w = 1), vectors (w = 0) and normals
+"""``xformtree.jobs.points`` and ``xft points``: points (w = 1), vectors (w = 0) and normals
 (inverse transpose, renormalized) between frames, streamed from stdin in chunks.
 
 Expected values are hand computations on tests/data/cli/chain.yaml (its header gives the
@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from xformtree.errors import XformtreeError
-from xformtree.points import RowTransform, iter_transformed_rows
+from xformtree.jobs.points import RowTransform, iter_transformed_rows
 
 XFT = Path(sys.executable).with_name("xft")
 DATA = Path(__file__).resolve().parent / "data" / "cli"

@@ -12,15 +12,16 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from quat_helpers import assert_quat_equiv, wxyz, xyzw
-from xformtree.axis_angle import (
+from xformtree.errors import XformtreeError
+from xformtree.rotation.axis_angle import (
     axis_angle_from_quat,
     quat_from_axis_angle,
     quat_from_rotvec,
     rotvec_from_quat,
 )
-from xformtree.errors import XformtreeError
-from xformtree.euler import euler_from_quat, quat_from_euler
-from xformtree.quaternion import (
+from xformtree.rotation.euler import euler_from_quat, quat_from_euler
+from xformtree.rotation.matrix import matrix_from_quat, quat_from_matrix
+from xformtree.rotation.quaternion import (
     check_quat,
     quat_canonical,
     quat_conjugate,
@@ -31,7 +32,6 @@ from xformtree.quaternion import (
     quat_wxyz_from_xyzw,
     quat_xyzw_from_wxyz,
 )
-from xformtree.rotation_matrix import matrix_from_quat, quat_from_matrix
 
 ONE = np.array([1.0, 0, 0, 0])
 I = np.array([0.0, 1, 0, 0])  # noqa: E741

@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation
 
 from quat_helpers import assert_quat_equiv, wxyz, xyzw
 from xformtree.errors import XformtreeError
-from xformtree.rotation_matrix import (
+from xformtree.rotation.matrix import (
     check_rotation_matrix,
     matrix_from_quat,
     nearest_rotation,

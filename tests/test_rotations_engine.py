@@ -14,7 +14,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from xformtree.errors import XformtreeError
-from xformtree.rotations import REPRESENTATIONS, Conventions, convert_rotations
+from xformtree.rotation.registry import REPRESENTATIONS, Conventions, convert_rotations
 
 NAMES = ["euler", "quat", "matrix", "axis-angle", "rotvec"]
 WIDTHS = {"euler": 3, "quat": 4, "matrix": 9, "axis-angle": 4, "rotvec": 3}

@@ -86,7 +86,7 @@ def test_sample_loads(name):
 
 @pytest.mark.parametrize("name", CLEAN)
 def test_sample_is_check_clean(name):
-    from xformtree.check import check_scene
+    from xformtree.scene.check import check_scene
 
     assert check_scene(SAMPLES / f"{name}.yaml") == []
     assert list(load(name).findings) == []
@@ -410,7 +410,7 @@ CHECK_ME_FINDINGS = {  # frame -> (severity, code)
 
 
 def test_check_me_findings():
-    from xformtree.check import check_scene
+    from xformtree.scene.check import check_scene
 
     found = check_scene(SAMPLES / "check_me.yaml")
     got = {(f.frame, f.severity, f.code) for f in found}

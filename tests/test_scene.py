@@ -1,4 +1,4 @@
-"""xformtree.scene: paths, globs, locals/worlds at a time, frame changes, read-only caches."""
+"""xformtree.scene.model: paths, globs, locals/worlds at a time, frame changes, read-only caches."""
 
 from __future__ import annotations
 
@@ -13,9 +13,9 @@ from hypothesis import strategies as st
 
 from hand import rz, tr
 from xformtree.errors import XformtreeError
-from xformtree.keyframes import Track
-from xformtree.ops import Op
-from xformtree.scene import Finding, Frame, Scene, _LazyFrame, glob_regex
+from xformtree.scene.model import Finding, Frame, Scene, _LazyFrame, glob_regex
+from xformtree.transform.keyframes import Track
+from xformtree.transform.ops import Op
 
 CAR_PATHS = [
     "/car",

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from xformtree.affine import compose, invert_rigid, pivot, rotate_z
+from xformtree.transform.affine import compose, invert_rigid, pivot, rotate_z
 
 
 def _embed_linear(a: list[list[float]]) -> np.ndarray:
@@ -82,14 +82,14 @@ def test_rigid_inverse_times_matrix_is_identity() -> None:
 
 
 def test_quaternion_product_j_times_k_is_i() -> None:
-    from xformtree.quaternion import quat_multiply
+    from xformtree.rotation.quaternion import quat_multiply
 
     # (0, (0, 1, 0)) · (0, (0, 0, 1)) = (0·0 - j·k, 0·k + 0·j + j × k) = (0, (1, 0, 0)),  w x y z
     np.testing.assert_allclose(quat_multiply([0, 0, 1, 0], [0, 0, 0, 1]), [0, 1, 0, 0])
 
 
 def test_quaternion_product_i_times_j_is_k_like_cross_product() -> None:
-    from xformtree.quaternion import quat_multiply
+    from xformtree.rotation.quaternion import quat_multiply
 
     i, j, k = [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]
     np.testing.assert_allclose(quat_multiply(i, j), k)

@@ -7,7 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation, Slerp
 
 from quat_helpers import assert_quat_equiv, wxyz
-from xformtree.slerp import slerp
+from xformtree.rotation.slerp import slerp
 
 
 def rotation_angle_between(p, q):

@@ -1,4 +1,4 @@
-"""xformtree.textrows: the chunked reader of numeric rows behind ``xft rot`` streaming.
+"""xformtree.io.textrows: the chunked reader of numeric rows behind ``xft rot`` streaming.
 
 Expected values are the numbers the tests write themselves (floats written with repr, so
 they must come back bit for bit) and line numbers counted by hand in the test input.
@@ -15,9 +15,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from xformtree import textrows
 from xformtree.errors import XformtreeError
-from xformtree.textrows import iter_row_chunks, parse_number, parse_rows
+from xformtree.io import textrows
+from xformtree.io.textrows import iter_row_chunks, parse_number, parse_rows
 
 
 def read_all(data: bytes, width: int, chunk_bytes: int = 1 << 20, **kw):

@@ -23,9 +23,9 @@ import pytest
 pytest.importorskip("pxr")
 from pxr import Gf, Usd, UsdGeom  # noqa: E402
 
-from xformtree.check import check_scene  # noqa: E402
 from xformtree.errors import XformtreeError  # noqa: E402
-from xformtree.usdscene import load_usd_scene  # noqa: E402
+from xformtree.io.usd.read import load_usd_scene  # noqa: E402
+from xformtree.scene.check import check_scene  # noqa: E402
 
 REAL = Path(__file__).resolve().parent / "data" / "usd" / "real"
 XFT = Path(sys.executable).with_name("xft")

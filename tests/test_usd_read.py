@@ -1,4 +1,4 @@
-"""The USD reader (xformtree.usdscene): world matrices equal UsdGeom.XformCache.
+"""The USD reader (xformtree.io.usd.read): world matrices equal UsdGeom.XformCache.
 
 Every stage here is built with pxr in the test (one concern each) or is a real public stage
 from tests/data/usd/real (tests/data/usd/SOURCES.md). The oracle is pxr's own
@@ -22,8 +22,8 @@ pytest.importorskip("pxr")
 from pxr import Gf, Sdf, Usd, UsdGeom  # noqa: E402
 
 import xformtree  # noqa: E402
-from xformtree.ops import ops_matrix  # noqa: E402
-from xformtree.usdscene import UsdOp, load_usd_scene  # noqa: E402
+from xformtree.io.usd.read import UsdOp, load_usd_scene  # noqa: E402
+from xformtree.transform.ops import ops_matrix  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 REAL = Path(__file__).resolve().parent / "data" / "usd" / "real"
@@ -80,7 +80,7 @@ def close(a: np.ndarray, b: np.ndarray, tol: float) -> float:
     return float(np.abs(np.asarray(a) - b).max() / max(1.0, float(np.abs(b).max())))
 
 
-def assert_matches_usd(file: Path | str, times=TIMES, tol: float = 1e-9) -> xformtree.scene.Scene:
+def assert_matches_usd(file: Path | str, times=TIMES, tol: float = 1e-9) -> xformtree.Scene:
     """Paths in USD's order and world matrices equal to XformCache at every time."""
     scene = load_usd_scene(file)
     stage = Usd.Stage.Open(str(file))

@@ -13,7 +13,7 @@ import textwrap
 import pytest
 
 from xformtree.errors import XformtreeError
-from xformtree.yamlscene import MAX_FRAMES, load_yaml_scene
+from xformtree.io.yaml.read import MAX_FRAMES, load_yaml_scene
 
 NAME_RULE = "expected a name matching [A-Za-z_][A-Za-z0-9_]*"
 FRAME_KEYS = (

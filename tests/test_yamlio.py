@@ -1,4 +1,4 @@
-"""xformtree.yamlio: YAML 1.2 core schema, exact locations, refusals, and the fast path.
+"""xformtree.io.yaml.parser: YAML 1.2 core schema, exact locations, refusals, and the fast path.
 
 Independent sources of the expected values:
 - the YAML 1.2.2 specification, section 10.3.2 (core schema tag resolution), written out as
@@ -23,9 +23,9 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from xformtree import yamlio
 from xformtree.errors import XformtreeError
-from xformtree.yamlio import YamlDoc, load_yaml, load_yaml_file, resolve_plain
+from xformtree.io.yaml import parser as yamlio
+from xformtree.io.yaml.parser import YamlDoc, load_yaml, load_yaml_file, resolve_plain
 
 ROOT = Path(__file__).resolve().parents[1]
 INF = float("inf")

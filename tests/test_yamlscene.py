@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 
 import xformtree
-from xformtree import yamlscene
 from xformtree.errors import XformtreeError
-from xformtree.ops import Op, ops_matrix, trs_ops
-from xformtree.yamlio import load_yaml
-from xformtree.yamlscene import load_yaml_scene, scene_from_yaml
+from xformtree.io.yaml import read as yamlscene
+from xformtree.io.yaml.parser import load_yaml
+from xformtree.io.yaml.read import load_yaml_scene, scene_from_yaml
+from xformtree.transform.ops import Op, ops_matrix, trs_ops
 
 DATA = Path(__file__).parent / "data" / "yaml"
 
@@ -158,7 +158,9 @@ def test_load_dispatches_on_extension(tmp_path):
     for ext in (".yaml", ".usda"):
         with pytest.raises(FileNotFoundError):
             xformtree.load(tmp_path / f"missing{ext}")
-    with pytest.raises(XformtreeError, match=r"unknown scene format '\.txt': expected \.yaml"):
+    with pytest.raises(
+        XformtreeError, match=r"unknown scene format '\.txt': expected one of .*\.yaml"
+    ):
         xformtree.load(tmp_path / "scene.txt")
 
 
@@ -680,7 +682,7 @@ def test_key_rotations_use_the_frames_rotate_order_and_any_form(tmp_path):
     ids=["empty", "comment-only", "malformed", "duplicate-key"],
 )
 def test_yaml_level_errors_come_through_located(tmp_path, text, where):
-    # the YAML layer (xformtree.yamlio) refuses these; the scene reader passes them on
+    # the YAML layer (xformtree.io.yaml.parser) refuses these; the scene reader passes them on
     path = write(tmp_path, text) if text else tmp_path / "scene.yaml"
     if not text:
         path.write_text("")

@@ -16,7 +16,7 @@ import click
 
 from xformtree import __version__
 
-from ._errors import run
+from .errors import run
 from .options import debug_option
 
 __all__ = ["COMMANDS", "main"]
@@ -24,44 +24,44 @@ __all__ = ["COMMANDS", "main"]
 #: name -> (import path of the click command, one-line summary for ``--help``).
 COMMANDS: dict[str, tuple[str, str]] = {
     "rot": (
-        "xformtree_cli.rot:rot",
+        "xformtree_cli.commands.rot:rot",
         "Convert rotations (euler, quat, matrix, axis-angle, rotvec); slerp; explain.",
     ),
-    "tree": ("xformtree_cli.tree:tree", "The hierarchy as a tree, with local transforms."),
+    "tree": ("xformtree_cli.commands.tree:tree", "The hierarchy as a tree, with local transforms."),
     "world": (
-        "xformtree_cli.world:world",
+        "xformtree_cli.commands.world:world",
         "World matrices of all frames or of PATH globs; --decompose, --relative-to.",
     ),
     "relative": (
-        "xformtree_cli.relative:relative",
+        "xformtree_cli.commands.relative:relative",
         "The matrix mapping coordinates in frame FROM to frame TO, decomposed.",
     ),
     "points": (
-        "xformtree_cli.points:points",
+        "xformtree_cli.commands.points:points",
         "Transform x y z rows (stdin or --input) from one frame to another.",
     ),
     "explain": (
-        "xformtree_cli.explain:explain",
+        "xformtree_cli.commands.explain:explain",
         "Why a frame's world matrix is what it is: the chain of ops from the root.",
     ),
     "check": (
-        "xformtree_cli.check:check",
+        "xformtree_cli.commands.check:check",
         "Validate a scene: errors and warnings; exit 1 on errors.",
     ),
     "batch": (
-        "xformtree_cli.batch:batch",
+        "xformtree_cli.commands.batch:batch",
         "Apply one transform to many mesh or USD files (local processes or a Dask cluster).",
     ),
     "convert": (
-        "xformtree_cli.convert:convert",
+        "xformtree_cli.commands.convert:convert",
         "Convert a scene: YAML -> USD (.usda/.usdc/.usd), USD -> YAML (ops form).",
     ),
     "plot": (
-        "xformtree_cli.plot:plot",
+        "xformtree_cli.commands.plot:plot",
         "A picture of the frames (axis triads, names) and meshes: PNG, SVG or animated GIF.",
     ),
     "apply": (
-        "xformtree_cli.apply:apply",
+        "xformtree_cli.commands.apply:apply",
         "Bake world transforms into every mesh of a scene: a folder, --merge, or USD.",
     ),
 }

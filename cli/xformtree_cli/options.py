@@ -17,7 +17,7 @@ from typing import Any, TypeVar
 
 import click
 
-from ._errors import set_debug
+from .errors import set_debug
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -85,7 +85,7 @@ def _check_seq(ctx: click.Context, param: click.Parameter, value: str | None) ->
     if value is None:
         return None
     from xformtree.errors import XformtreeError
-    from xformtree.euler import parse_seq
+    from xformtree.rotation.euler import parse_seq
 
     try:
         parse_seq(value)
@@ -189,7 +189,7 @@ def conventions(
     orthonormalize: bool = False,
 ) -> Any:
     """The library's ``Conventions`` from the command-line flags (degrees unless radians)."""
-    from xformtree.rotations import Conventions
+    from xformtree.rotation.registry import Conventions
 
     return Conventions(
         seq=order,
@@ -266,9 +266,9 @@ def load_scene(path: str) -> Any:
     around (missing mesh files; USD's missing sublayers, references, op attributes…)
     reported as warnings: commands that need no geometry carry on with USD's result."""
     from xformtree import load
-    from xformtree.check import ERROR_CODES
+    from xformtree.scene.check import ERROR_CODES
 
-    from ._errors import warn
+    from .errors import warn
 
     scene = load(path)
     for finding in scene.findings:

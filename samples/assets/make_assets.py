@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from xformtree.meshio import Asset, Mesh, write_mesh_file
+from xformtree.mesh.formats import Asset, Mesh, write_mesh_file
 
 HERE = Path(__file__).resolve().parent
 

@@ -1,43 +1,30 @@
 """xformtree: scene-graph transforms, rotation conversions and transformed meshes.
 
-Conventions (SPEC.md): column vectors (p' = M·p), active rotations, quaternions w x y z,
-angles in radians unless ``degrees=True``. Importing this package loads numpy only.
+Conventions: column vectors (p' = M·p), active rotations, quaternions w x y z, angles in
+radians unless ``degrees=True``. Importing this package loads no third-party module; numpy
+and the rest come with the first call that needs them.
+
+The documented modules: ``xformtree.euler``, ``xformtree.quaternion``,
+``xformtree.rotation_matrix``, ``xformtree.axis_angle``, ``xformtree.slerp``,
+``xformtree.affine``, ``xformtree.errors``; the package layout is in docs/architecture.md.
 """
 
-from __future__ import annotations
-
-import os
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    from .scene import Scene
+from .errors import XformtreeError, XformtreeWarning
+from .io.registry import load, readers
 
 __version__ = "0.1.0"
-__all__ = ["load"]
+__all__ = ["Finding", "Frame", "Scene", "XformtreeError", "XformtreeWarning", "load", "readers"]
 
-_YAML = (".yaml", ".yml")
-_USD = (".usd", ".usda", ".usdc", ".usdz")
+_LAZY = {"Scene", "Frame", "Finding"}
 
 
-def load(path: str | os.PathLike[str]) -> Scene:
-    """Read a scene file by its extension: ``.yaml``/``.yml``, or OpenUSD (``.usd``,
-    ``.usda``, ``.usdc``, ``.usdz``). Raises XformtreeError for bad data, with its location."""
-    import importlib.util
+def __getattr__(name: str):  # type: ignore[no-untyped-def]
+    if name in _LAZY:
+        from .scene import model
 
-    from .errors import XformtreeError
+        return getattr(model, name)
+    raise AttributeError(f"module 'xformtree' has no attribute {name!r}")
 
-    ext = os.path.splitext(os.fspath(path))[1].lower()
-    if ext in _YAML:
-        from .yamlscene import load_yaml_scene
 
-        return load_yaml_scene(path)
-    if ext in _USD:
-        if importlib.util.find_spec("xformtree.usdscene") is None:
-            raise XformtreeError("USD support arrives with issue 4", file=os.fspath(path))
-        from importlib import import_module
-
-        return import_module("xformtree.usdscene").load_usd_scene(path)
-    raise XformtreeError(
-        f"unknown scene format {ext or '(no extension)'!r}: expected {', '.join(_YAML + _USD)}",
-        file=os.fspath(path),
-    )
+def __dir__() -> list[str]:
+    return sorted(__all__)

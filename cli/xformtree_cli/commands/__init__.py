@@ -1,0 +1,1 @@
+"""The click commands, one module each: parse flags, call one library function, render."""

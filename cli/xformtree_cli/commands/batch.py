@@ -1,0 +1,325 @@
+"""``xft batch INPUTS… -o OUTDIR``: one transform applied to many mesh or USD files.
+
+Parses the flags into a :class:`xformtree.jobs.batch.BatchTransform`, plans the run (library),
+runs it with the chosen executor, prints progress and failures on stderr, writes the
+``--report``, and exits 1 if any file failed. ``--dry-run`` prints the plan on stdout.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import click
+import numpy as np
+
+from xformtree.errors import XformtreeError
+from xformtree.jobs.batch import UNITS, BatchTransform, FileResult
+
+from ..errors import error, warn
+from ..options import debug_option, rotation_options
+from ..render import format as _format
+
+__all__ = ["batch"]
+
+_WRITABLE = ("glb", "gltf", "obj", "ply", "stl", "off", "usda", "usdc", "usd")
+
+
+class _Numbers(click.ParamType):
+    """Comma-separated numbers (``1,2,3``); ``sizes`` says how many are accepted."""
+
+    name = "numbers"
+
+    def __init__(self, sizes: tuple[int, ...], metavar: str) -> None:
+        self.sizes = sizes
+        self.metavar = metavar
+
+    def get_metavar(self, param: click.Parameter, ctx: click.Context | None = None) -> str:
+        return self.metavar
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        if not isinstance(value, str):
+            return value
+        fields = [f for f in value.replace(",", " ").split()]
+        try:
+            numbers = tuple(float(f) for f in fields)
+        except ValueError:
+            self.fail(f"{value!r} is not a list of numbers ({self.metavar})", param, ctx)
+        if len(numbers) not in self.sizes:
+            want = " or ".join(str(n) for n in self.sizes)
+            self.fail(f"expected {want} numbers ({self.metavar}), got {len(numbers)}", param, ctx)
+        return numbers
+
+
+class _Pivot(click.ParamType):
+    name = "pivot"
+
+    def get_metavar(self, param: click.Parameter, ctx: click.Context | None = None) -> str:
+        return "origin|center|bbox-min|X,Y,Z"
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        if not isinstance(value, str) or value in ("origin", "center", "bbox-min"):
+            return value
+        return _Numbers((3,), "X,Y,Z").convert(value, param, ctx)
+
+
+class _Unit(click.ParamType):
+    name = "unit"
+
+    def get_metavar(self, param: click.Parameter, ctx: click.Context | None = None) -> str:
+        return "UNIT"
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        if not isinstance(value, str):
+            return value
+        if value.lower() in UNITS:
+            return value.lower()
+        try:
+            float(value)
+        except ValueError:
+            self.fail(
+                f"{value!r} is not a unit: expected {', '.join(UNITS)} or metres per unit",
+                param,
+                ctx,
+            )
+        return value
+
+
+_UP = click.Choice(["Y", "Z"], case_sensitive=False)
+
+HELP = """One transform applied to many mesh or USD files, written to OUTDIR.
+
+INPUTS are files, folders (every mesh file below them) or quoted glob patterns
+('assets/**/*.obj'; ** is any depth). Outputs keep the inputs' relative folders: below
+OUTDIR, a pattern's or folder's files keep their path below its fixed leading folder, a
+plain file goes to the top. The format is the input's unless --to.
+
+\b
+The transform (column vectors, applied to every vertex; normals by the
+inverse transpose, winding reversed for a mirror):
+  M = C · T(translate) · T(p) · R · S · T(-p)
+  C = U(up-from -> up-to) · K(units-from / units-to)
+read right to left: scale about the pivot p, rotate about it, translate,
+then change units and up axis. --translate and --pivot are in the input's
+units and axes. --rotate takes Euler angles in --order sequence order
+(default xyz extrinsic, as `xft rot`); --orient a quaternion w,x,y,z.
+Up axis Y -> Z is +90 degrees about X. The matrix of each file is in the
+report.
+
+Every output is written atomically (temporary file beside it, then rename), inputs are
+never written, an existing output is refused unless --overwrite or --skip-existing. A file
+that fails is reported and the others go on; the exit status is 1 if any failed.
+
+Outputs are made durable in groups (up to 32 files or half a second per process): the
+group's temporaries are flushed to the disk together, then renamed, then their folders
+flushed. So a final name only ever holds a complete file, even after a kill or a power
+loss; a run killed mid-way leaves only complete outputs (and hidden temporaries that the
+next run deletes), and rerunning it with --skip-existing does the rest. When the command
+returns, every output it reports written is on the disk. --no-fsync skips the flushes:
+still complete files after a kill, not after a power loss.
+--executor dask runs the same per-file work on a Dask cluster whose workers see the same
+input and output paths (a shared file system); -j is then ignored.
+
+\b
+Example:
+  xft batch 'assets/**/*.obj' -o converted/ --up-from Y --up-to Z \\
+      --units-from cm --units-to m -j 2
+"""
+
+
+@click.command("batch", help=HELP, short_help="Apply one transform to many mesh/USD files.")
+@click.argument("inputs", nargs=-1, required=True, metavar="INPUTS...")
+@click.option("-o", "--output", "outdir", required=True, metavar="OUTDIR", help="Output folder.")
+@click.option("--to", "to", type=click.Choice(_WRITABLE), help="Output format (default: input's).")
+@click.option("--translate", type=_Numbers((3,), "X,Y,Z"), help="Translation (input units).")
+@click.option("--rotate", type=_Numbers((3,), "A1,A2,A3"), help="Euler angles, --order sequence.")
+@click.option("--orient", type=_Numbers((4,), "W,X,Y,Z"), help="Rotation as a quaternion.")
+@rotation_options("order", "extrinsic", "radians", "xyzw")
+@click.option("--scale", type=_Numbers((1, 3), "S|X,Y,Z"), help="Scale: one factor or three.")
+@click.option(
+    "--pivot", type=_Pivot(), default="origin", show_default=True, help="Rotate/scale about it."
+)
+@click.option("--up-from", type=_UP, help="Up axis of the inputs (with --up-to).")
+@click.option("--up-to", type=_UP, help="Up axis of the outputs (with --up-from).")
+@click.option("--units-from", type=_Unit(), help=f"Input unit ({', '.join(UNITS)} or m/unit).")
+@click.option("--units-to", type=_Unit(), help="Output unit (with --units-from).")
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Worker processes (local executor).")  # fmt: skip
+@click.option("--executor", type=click.Choice(["local", "dask"]), default="local",
+              show_default=True, help="Where files are processed.")  # fmt: skip
+@click.option("--scheduler", metavar="ADDRESS", help="Dask scheduler (tcp://host:8786).")
+@click.option("--progress/--no-progress", default=None,
+              help="Progress bar on stderr (default: only on a terminal).")  # fmt: skip
+@click.option("--report", "report_path", metavar="FILE.json", help="Per-file JSON report.")
+@click.option("--skip-existing", is_flag=True, help="Keep outputs that exist; do the rest.")
+@click.option("--overwrite", is_flag=True, help="Replace outputs that exist.")
+@click.option("--dry-run", is_flag=True, help="Print what would be written; write nothing.")
+@click.option("--no-fsync", is_flag=True,
+              help="Do not flush outputs to the disk before their rename: faster; still "
+              "atomic if the run is killed, not if the machine loses power.")  # fmt: skip
+@debug_option
+def batch(
+    inputs: Sequence[str],
+    outdir: str,
+    to: str | None,
+    translate: tuple[float, ...] | None,
+    rotate: tuple[float, ...] | None,
+    orient: tuple[float, ...] | None,
+    conv: Any,
+    scale: tuple[float, ...] | None,
+    pivot: Any,
+    up_from: str | None,
+    up_to: str | None,
+    units_from: str | None,
+    units_to: str | None,
+    jobs: int,
+    executor: str,
+    scheduler: str | None,
+    progress: bool | None,
+    report_path: str | None,
+    skip_existing: bool,
+    overwrite: bool,
+    dry_run: bool,
+    no_fsync: bool,
+) -> int:
+    from xformtree.jobs import batch as lib
+
+    ctx = click.get_current_context()
+    if rotate is not None and orient is not None:
+        raise click.UsageError("--rotate and --orient exclude each other", ctx=ctx)
+    if overwrite and skip_existing:
+        raise click.UsageError("--overwrite and --skip-existing exclude each other", ctx=ctx)
+    pairs = (("--up-from", up_from, "--up-to", up_to),
+             ("--units-from", units_from, "--units-to", units_to))  # fmt: skip
+    for a, a_value, b, b_value in pairs:
+        if (a_value is None) != (b_value is None):
+            raise click.UsageError(f"{a} and {b} go together: give both", ctx=ctx)
+    if scheduler and executor != "dask":
+        raise click.UsageError("--scheduler needs --executor dask", ctx=ctx)
+    if executor == "dask" and not scheduler:
+        raise click.UsageError("--executor dask needs --scheduler ADDRESS", ctx=ctx)
+
+    transform = BatchTransform(
+        translate=translate or (0.0, 0.0, 0.0),
+        rotation=_rotation(rotate, orient, conv),
+        scale=(scale * 3 if scale is not None and len(scale) == 1 else scale) or (1.0, 1.0, 1.0),
+        pivot=pivot,
+        up_from=up_from,
+        up_to=up_to,
+        units_from=units_from,
+        units_to=units_to,
+    )
+    plan = lib.plan_batch(
+        inputs,
+        outdir,
+        transform,
+        to=to,
+        overwrite=overwrite,
+        skip_existing=skip_existing,
+        fsync=not no_fsync,
+    )
+    if dry_run:
+        results = lib.dry_run(plan)
+        for r in results:
+            if r.status == "failed":
+                error(r.error or r.input)
+            else:
+                click.echo(f"{r.status}\t{r.input}\t{r.output}")
+    else:
+        show = progress if progress is not None else sys.stderr.isatty()
+        bar = _Progress(len(plan.tasks)) if show else None
+        for r in plan.failed:
+            error(r.error or r.input)
+        results = lib.run_batch(
+            plan,
+            jobs=jobs,
+            executor=executor,
+            scheduler=scheduler,
+            progress=lambda r, n, total: _on_result(r, n, total, bar),
+        )
+        if bar is not None:
+            bar.close()
+    if report_path:
+        from xformtree.io import atomic
+
+        doc = lib.report_document(results, transform, outdir, executor=executor)
+        atomic.write_bytes(report_path, _format.json_document(doc).encode())
+    counts = {s: sum(r.status == s for r in results) for s in ("ok", "skipped", "failed")}
+    if not dry_run:
+        click.echo(
+            f"xformtree: {counts['ok']} written, {counts['skipped']} skipped, "
+            f"{counts['failed']} failed (output folder {outdir})",
+            err=True,
+        )
+    return 1 if counts["failed"] else 0
+
+
+def _rotation(
+    rotate: tuple[float, ...] | None, orient: tuple[float, ...] | None, conv: Any
+) -> np.ndarray:
+    from xformtree.rotation.euler import matrix_from_euler
+    from xformtree.rotation.matrix import matrix_from_quat
+    from xformtree.rotation.quaternion import check_quat, quat_normalize, quat_wxyz_from_xyzw
+
+    if rotate is not None:
+        angles = np.asarray(rotate, dtype=np.float64)
+        if not np.isfinite(angles).all():
+            raise XformtreeError(f"--rotate is not finite: {list(rotate)}")
+        return matrix_from_euler(angles, conv.seq, extrinsic=conv.extrinsic, degrees=conv.degrees)
+    if orient is not None:
+        q = np.asarray(orient, dtype=np.float64)
+        if conv.xyzw:
+            q = quat_wxyz_from_xyzw(q)
+        return matrix_from_quat(quat_normalize(check_quat(q, "--orient")))
+    return np.eye(3)
+
+
+class _Progress:
+    """A one-line progress bar on stderr, redrawn in place."""
+
+    def __init__(self, total: int) -> None:
+        self.total = total
+        self.start = time.monotonic()
+        self.last = 0.0
+        self.drawn = False
+
+    def draw(self, done: int, force: bool = False) -> None:
+        now = time.monotonic()
+        if not force and now - self.last < 0.1 and done < self.total:
+            return
+        self.last = now
+        width = 30
+        frac = done / self.total if self.total else 1.0
+        filled = int(round(width * frac))
+        rate = done / (now - self.start) if now > self.start else 0.0
+        line = (
+            f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{self.total} "
+            f"{100 * frac:3.0f}%  {rate:.1f} files/s"
+        )
+        sys.stderr.write(line)
+        sys.stderr.flush()
+        self.drawn = True
+
+    def clear(self) -> None:
+        if self.drawn:
+            sys.stderr.write("\r\033[K")
+            sys.stderr.flush()
+
+    def close(self) -> None:
+        self.draw(self.total if self.total else 0, force=True)
+        sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def _on_result(r: FileResult, done: int, total: int, bar: _Progress | None) -> None:
+    if r.status == "failed" or r.warnings:
+        if bar is not None:
+            bar.clear()
+        for w in r.warnings:
+            warn(w)
+        if r.status == "failed":
+            error(r.error or r.input)
+    if bar is not None:
+        bar.draw(done, force=r.status == "failed")

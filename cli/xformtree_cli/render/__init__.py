@@ -1,0 +1,1 @@
+"""Rendering library results as text, csv and json."""

@@ -1,0 +1,108 @@
+"""Scene readers, chosen by file extension.
+
+A reader is one subpackage of :mod:`xformtree.io` whose ``__init__`` calls
+:func:`register_reader` with its extensions and the ``module:function`` that loads a file
+into a :class:`xformtree.scene.Scene`. The loader module is imported only when a file of
+that format is read, so registering costs no heavy import (pxr, trimesh, pygltflib).
+
+Every loader has the signature ``load(path, **options) -> Scene``; ``options`` are the
+reader options it declared (``scene``, ``animation``, ``variants``, ``joints``, …). An
+option given as None counts as not given; one that the format does not take is an error.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import pkgutil
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from ..errors import XformtreeError
+
+if TYPE_CHECKING:
+    from ..scene.model import Scene
+
+__all__ = ["Reader", "load", "reader_for", "readers", "register_reader"]
+
+
+@dataclass(frozen=True)
+class Reader:
+    """One scene format: its name, extensions (lowercase, with the dot), the loader as
+    ``"module:function"``, and the reader options the loader accepts."""
+
+    format: str
+    extensions: tuple[str, ...]
+    target: str
+    options: frozenset[str] = frozenset()
+
+    def loader(self) -> Callable[..., Scene]:
+        module, _, attr = self.target.partition(":")
+        return getattr(importlib.import_module(module), attr)  # type: ignore[no-any-return]
+
+
+_BY_EXTENSION: dict[str, Reader] = {}
+_DISCOVERED = False
+
+
+def register_reader(
+    format: str, extensions: Iterable[str], target: str, *, options: Iterable[str] = ()
+) -> Reader:
+    """Register a scene format (called once, from the format's package ``__init__``)."""
+    reader = Reader(format, tuple(e.lower() for e in extensions), target, frozenset(options))
+    for ext in reader.extensions:
+        other = _BY_EXTENSION.get(ext)
+        if other is not None and other.format != format:
+            raise RuntimeError(f"{ext} is registered by both {other.format} and {format}")
+        _BY_EXTENSION[ext] = reader
+    return reader
+
+
+def _discover() -> None:
+    """Import every format package below xformtree.io once (each registers itself)."""
+    global _DISCOVERED
+    if _DISCOVERED:
+        return
+    from .. import io
+
+    for info in pkgutil.iter_modules(io.__path__):
+        if info.ispkg:
+            importlib.import_module(f"{io.__name__}.{info.name}")
+    _DISCOVERED = True
+
+
+def readers() -> list[Reader]:
+    """Every registered format, each once, in registration order."""
+    _discover()
+    return list(dict.fromkeys(_BY_EXTENSION.values()))
+
+
+def reader_for(path: str | os.PathLike[str]) -> Reader:
+    """The reader for ``path`` by its extension; an XformtreeError lists the known ones."""
+    _discover()
+    ext = os.path.splitext(os.fspath(path))[1].lower()
+    reader = _BY_EXTENSION.get(ext)
+    if reader is None:
+        known = ", ".join(e for r in readers() for e in r.extensions)
+        raise XformtreeError(
+            f"unknown scene format {ext or '(no extension)'!r}: expected one of {known}",
+            file=os.fspath(path),
+        )
+    return reader
+
+
+def load(path: str | os.PathLike[str], **options: Any) -> Scene:
+    """Read a scene file with the reader its extension selects.
+
+    ``options`` are reader options (None = not given); one the format does not take is an
+    XformtreeError. Bad data raises XformtreeError with its location.
+    """
+    reader = reader_for(path)
+    given = {k: v for k, v in options.items() if v is not None}
+    extra = sorted(set(given) - reader.options)
+    if extra:
+        raise XformtreeError(
+            f"{', '.join(extra)}: not an option of {reader.format} scenes", file=os.fspath(path)
+        )
+    return reader.loader()(path, **given)

@@ -1,0 +1,724 @@
+"""``apply``: bake a scene's transforms into its meshes and write them (SPEC.md, ``apply``).
+
+Conventions: column vectors (``v' = M·v``). The meshes of frame i are baked with
+
+    M_i = W_i               world coordinates (the default)
+    M_i = W_F⁻¹ · W_i       coordinates in frame F (``frame=F``; the world cancels out)
+
+where W are the scene's world matrices at ``time`` (None: keyed frames at their first key,
+USD stages at USD's default time). Baking is :func:`xformtree.mesh.bake.bake`: vertices by M,
+normals by the inverse transpose of its linear part (renormalized), the winding of every
+face reversed when det < 0, so outward normals stay outward under a mirror.
+
+Where the meshes come from: a YAML frame's ``mesh`` file (read with
+:func:`xformtree.mesh.formats.read_mesh_file`, in the file's root space, once per file however
+many frames use it), or a USD stage's UsdGeom.Mesh prim (its frame's ``mesh`` is
+``usd:<prim path>``; points at ``time`` when they are time-sampled).
+
+Output layouts
+- folder (default): OUT is a folder; one file per frame with a mesh, at
+  ``OUT/<frame path without the leading />.<ext>`` (``/base/shoulder`` ->
+  ``OUT/base/shoulder.glb``). The format is ``to`` or, without it, the mesh's own: its
+  file's extension, or a USD scene's format (``.usdz``, which cannot be written, as usdc).
+- ``merge``: one file holding every mesh. OUT is that file when its extension names a mesh
+  format, else a folder and the file is ``OUT/<scene file stem>.<to>``.
+- ``keep_hierarchy`` (USD outputs only, one file as with merge): every frame becomes a prim
+  whose xformOps are its local matrix at ``time`` (one double-precision ``transform`` op;
+  ``!resetXformStack!`` kept; with ``frame=F`` the frames composed from the world get
+  ``W_F⁻¹`` in front), and the meshes are written unbaked below their frames, so USD
+  composes the same matrices (``UsdGeom.XformCache`` gives W, or W_F⁻¹·W).
+- Mesh names: the frame path (a file with several meshes adds each one's own name below
+  it). In merged and hierarchy USD files a gprim is kept a leaf, as USD recommends (and as
+  ``convert`` writes): a YAML frame with one mesh and no children *is* the Mesh prim,
+  otherwise its meshes are child prims (``mesh``, or their own names, made unique among the
+  frame's children); a USD scene's Mesh prims keep their own paths.
+
+Rules (SPEC.md, "Errors"): apply needs geometry, so a missing mesh file, or a scene without
+any mesh, is an XformtreeError; OUT and the files beside it (a ``.gltf``'s ``.bin``, an
+``.obj``'s ``.mtl``) are never an input (the scene file, its USD layers, a mesh file); every
+output is written atomically (temporary file beside it, then rename); an existing output is
+refused before anything is written unless ``overwrite`` (or kept with ``skip_existing``).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import warnings
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import XformtreeError, XformtreeWarning
+from ..io import atomic
+from ..scene.model import Frame, Scene, refuse_missing_meshes
+from ..transform import affine
+
+if TYPE_CHECKING:
+    from ..mesh.formats import Mesh
+
+__all__ = [
+    "USD_FORMATS",
+    "WRITABLE_FORMATS",
+    "ApplyOutput",
+    "ApplyReport",
+    "apply_scene",
+    "check_output_args",
+]
+
+Array = NDArray[np.float64]
+
+#: Formats ``apply`` writes (``--to`` and OUT's extension).
+WRITABLE_FORMATS = ("glb", "gltf", "obj", "ply", "stl", "off", "usda", "usdc", "usd")
+#: The USD ones (``keep_hierarchy`` writes only these).
+USD_FORMATS = ("usda", "usdc", "usd")
+#: Side files a format writes beside its main file (main file's stem + this suffix).
+_SIDE_FILES = {"gltf": (".bin",), "obj": (".mtl",)}
+_NAME_BAD = re.compile(r"[^A-Za-z0-9_]")
+_SINGULAR_RTOL = 3 * np.finfo(np.float64).eps  # as bake.check_bakeable
+
+
+@dataclass
+class ApplyOutput:
+    """One written (or kept) file: ``status`` "written" or "skipped" (it existed and
+    ``skip_existing`` kept it), the frames whose meshes it holds, and counts."""
+
+    path: str
+    format: str
+    status: str
+    frames: list[str]
+    meshes: int = 0
+    vertices: int = 0
+    faces: int = 0
+
+
+@dataclass
+class ApplyReport:
+    """What ``apply`` did. ``mode`` is "folder", "merge" or "hierarchy"; ``frame`` the
+    frame the meshes are expressed in (None: world); ``warnings`` to pass on (the scene's
+    findings, USD's and the mesh readers' warnings)."""
+
+    scene: str | None
+    mode: str
+    time: float | None
+    frame: str | None
+    outputs: list[ApplyOutput] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def written(self) -> list[ApplyOutput]:
+        return [o for o in self.outputs if o.status == "written"]
+
+    @property
+    def skipped(self) -> list[ApplyOutput]:
+        return [o for o in self.outputs if o.status == "skipped"]
+
+    def to_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+# --------------------------------------------------------------------------------------------
+# output layout (pure string checks first: the CLI turns their errors into usage errors)
+
+
+def _ext_of(out: str) -> str | None:
+    """OUT's extension when it names a file (no trailing separator), lowercase, no dot."""
+    if out.endswith(("/", os.sep)):
+        return None
+    suffix = Path(out).suffix.lower().lstrip(".")
+    return suffix or None
+
+
+def check_output_args(
+    out: str | os.PathLike[str], *, merge: bool, to: str | None, keep_hierarchy: bool
+) -> tuple[bool, str | None]:
+    """Validate OUT against the flags, from the strings alone; returns (OUT is one file,
+    the single file's format or None for the folder layout's per-mesh formats).
+
+    XformtreeError for: an unknown ``to``; OUT named like a mesh file without ``merge`` or
+    ``keep_hierarchy``; ``to`` disagreeing with OUT's extension; one file with no format
+    (neither ``to`` nor an extension); ``keep_hierarchy`` with a format that is not USD.
+    """
+    out_s = os.fspath(out)
+    if to is not None:
+        to = to.lower().lstrip(".")
+        if to not in WRITABLE_FORMATS:
+            raise XformtreeError(
+                f"unknown output format {to!r}: expected one of {', '.join(WRITABLE_FORMATS)}"
+            )
+    ext = _ext_of(out_s)
+    single = merge or keep_hierarchy
+    if not single:
+        if ext in WRITABLE_FORMATS:
+            raise XformtreeError(
+                f"OUT {out_s!r} is named like a .{ext} file, but without --merge apply writes "
+                "a folder of files (one per mesh): add --merge to write one file, or give a "
+                "folder",
+                file=out_s,
+            )
+        return False, to
+    fmt = to
+    if ext in WRITABLE_FORMATS:
+        if to is not None and to != ext:
+            raise XformtreeError(
+                f"--to {to} disagrees with OUT's extension .{ext}: give one of them",
+                file=out_s,
+            )
+        fmt = ext
+    elif ext in ("usdz", "yaml", "yml"):  # scene or mesh files apply cannot write
+        raise XformtreeError(
+            f"cannot write .{ext}: expected one of {', '.join('.' + e for e in WRITABLE_FORMATS)}",
+            file=out_s,
+        )
+    if fmt is None:
+        raise XformtreeError(
+            "one output file needs a format: give --to, or an OUT file name with one of "
+            f"the extensions {', '.join('.' + e for e in WRITABLE_FORMATS)}",
+            file=out_s,
+        )
+    if keep_hierarchy and fmt not in USD_FORMATS:
+        raise XformtreeError(
+            f"--keep-hierarchy writes a USD file (the frames as prims with xformOps): "
+            f"expected {', '.join('.' + e for e in USD_FORMATS)}, got {fmt}",
+            file=out_s,
+        )
+    return True, fmt
+
+
+def _single_path(out: str, fmt: str, scene_source: str | None) -> Path:
+    """The one output file: OUT itself when it carries the format's extension (and is not
+    a folder), else ``OUT/<scene stem>.<fmt>``."""
+    p = Path(out)
+    if _ext_of(out) == fmt and not p.is_dir():
+        return p
+    stem = Path(scene_source).stem if scene_source else "scene"
+    return p / f"{stem or 'scene'}.{fmt}"
+
+
+# --------------------------------------------------------------------------------------------
+# inputs
+
+
+def _file_id(path: str | os.PathLike[str]) -> tuple[int, int] | None:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return (st.st_dev, st.st_ino)
+
+
+def _input_files(scene: Scene, mesh_files: Sequence[str]) -> dict[tuple[int, int], str]:
+    """(device, inode) -> name of every file the scene was read from: the scene file, a
+    USD stage's layers, the mesh files and the side files beside them (.mtl, .bin)."""
+    names: list[str] = []
+    if scene.source:
+        names.append(scene.source)
+    stage = getattr(scene, "stage", None)
+    if stage is not None:
+        names += [layer.realPath for layer in stage.GetUsedLayers() if layer.realPath]
+    for m in mesh_files:
+        names.append(m)
+        stem = Path(m).with_suffix("")
+        names += [f"{stem}.mtl", f"{stem}.bin"]
+    ids: dict[tuple[int, int], str] = {}
+    for n in names:
+        fid = _file_id(n)
+        if fid is not None:
+            ids.setdefault(fid, n)
+    return ids
+
+
+def _refuse_inputs(outputs: Sequence[tuple[Path, str]], inputs: dict[tuple[int, int], str]) -> None:
+    for out, fmt in outputs:
+        for p in [out] + [out.with_suffix(s) for s in _SIDE_FILES.get(fmt, ())]:
+            fid = _file_id(p)
+            if fid is not None and fid in inputs:
+                raise XformtreeError(
+                    f"this output is the input {inputs[fid]}: apply never overwrites its "
+                    "inputs (choose another output)",
+                    file=str(p),
+                )
+
+
+def _frame_error(scene: Scene, frame: Frame, message: str) -> XformtreeError:
+    """An error located at the frame: its YAML entry, or its prim in the USD file."""
+    if frame.source is not None:
+        file, line, col = frame.source
+        return XformtreeError(f"frame {frame.path}: {message}", file=file, line=line, col=col)
+    return XformtreeError(message, file=scene.source, prim=frame.path)
+
+
+class _MeshSource:
+    """Reads each frame's meshes (in the frame's local space), each mesh file once."""
+
+    def __init__(self, scene: Scene, time: float | None) -> None:
+        self.scene = scene
+        self.time = time
+        self.files: dict[str, list[Mesh]] = {}
+        self.stage = getattr(scene, "stage", None)
+        self.prefix: str | None = None
+        if self.stage is not None:
+            from ..io.usd.read import MESH_PREFIX
+
+            self.prefix = MESH_PREFIX
+
+    def is_prim(self, frame: Frame) -> bool:
+        return self.prefix is not None and (frame.mesh or "").startswith(self.prefix)
+
+    def native_format(self, frame: Frame) -> str:
+        """The format a mesh is written in without ``to``."""
+        src = self.scene.source if self.is_prim(frame) else frame.mesh
+        ext = Path(src or "").suffix.lower().lstrip(".")
+        return ext if ext in WRITABLE_FORMATS else "usdc"
+
+    def meshes(self, frame: Frame) -> list[Mesh]:
+        assert frame.mesh is not None
+        if self.is_prim(frame):
+            return self._prim_meshes(frame)
+        got = self.files.get(frame.mesh)
+        if got is None:
+            from ..mesh.formats import read_mesh_file
+
+            if not os.path.exists(frame.mesh):
+                raise _frame_error(
+                    self.scene, frame, f"mesh file not found: {frame.mesh} (apply needs it)"
+                )
+            got = self.files[frame.mesh] = read_mesh_file(frame.mesh).meshes
+        return got
+
+    def _prim_meshes(self, frame: Frame) -> list[Mesh]:
+        from pxr import UsdGeom
+
+        from ..mesh.formats import usd_mesh_from_prim
+
+        prim_path = (frame.mesh or "")[len(self.prefix or "") :]
+        prim = self.stage.GetPrimAtPath(prim_path)
+        source = Path(self.scene.source or "")
+        geom = UsdGeom.Mesh(prim)
+        mesh = usd_mesh_from_prim(geom, source)
+        if mesh is None:
+            warnings.warn(
+                f"{source}: {prim_path}: the mesh has no points: nothing to write",
+                XformtreeWarning,
+                stacklevel=2,
+            )
+            return []
+        if self.time is not None:
+            attr = geom.GetPointsAttr()
+            if attr.GetNumTimeSamples() > 0:
+                points = np.asarray(attr.Get(float(self.time)), dtype=np.float64).reshape(-1, 3)
+                if points.shape[0] != mesh.n_vertices:
+                    raise XformtreeError(
+                        f"the mesh has {points.shape[0]} points at time {self.time:g} but "
+                        f"{mesh.n_vertices} in its topology (changing topology is not "
+                        "supported)",
+                        file=str(source),
+                        prim=prim_path,
+                    )
+                mesh = mesh.replace(vertices=points)
+        return [mesh]
+
+
+# --------------------------------------------------------------------------------------------
+# mesh names
+
+
+def _leaf_name(name: str) -> str:
+    leaf = name.strip("/").rsplit("/", 1)[-1]
+    out = _NAME_BAD.sub("_", leaf) or "mesh"
+    return f"_{out}" if out[0].isdigit() else out
+
+
+def _free(base: str, taken: set[str]) -> str:
+    name, k = base, 0
+    while name in taken:
+        k += 1
+        name = f"{base}_{k}"
+    taken.add(name)
+    return name
+
+
+def _folder_names(path: str, meshes: Sequence[Mesh]) -> list[str]:
+    """Names of a frame's meshes in its own file: its path; several meshes below it."""
+    if len(meshes) == 1:
+        return [path]
+    taken: set[str] = set()
+    return [f"{path}/{_free(_leaf_name(m.name), taken)}" for m in meshes]
+
+
+def _leaf_names(scene: Scene, index: int, meshes: Sequence[Mesh], is_prim: bool) -> list[str]:
+    """Prim paths of a frame's meshes in a merged or hierarchy USD file (gprims as leaves:
+    see the module docstring)."""
+    path = scene.frames[index].path
+    kids = scene.children(index)
+    if is_prim or (len(meshes) == 1 and not kids):
+        return [path] * len(meshes)
+    taken = {scene.frames[k].name for k in kids}
+    if len(meshes) == 1:
+        return [f"{path}/{_free('mesh', taken)}"]
+    return [f"{path}/{_free(_leaf_name(m.name), taken)}" for m in meshes]
+
+
+# --------------------------------------------------------------------------------------------
+# matrices
+
+
+def _bake_matrices(scene: Scene, time: float | None, frame: str | None) -> Array:
+    """The matrix every frame's meshes are baked with (N, 4, 4): W, or W_F⁻¹·W."""
+    world = scene.world(time)
+    if frame is None:
+        return world
+    return _to_frame(scene, world, frame) @ world
+
+
+def _to_frame(scene: Scene, world: Array, frame: str) -> Array:
+    """W_F⁻¹ (4, 4); XformtreeError if frame F is unknown or its world matrix singular."""
+    f = scene.index(frame)
+    try:
+        return affine.invert(world[f])
+    except XformtreeError:
+        raise XformtreeError(
+            f"frame {scene.frames[f].path}: its world matrix is singular, so the meshes "
+            "cannot be expressed in it",
+            file=scene.source,
+        ) from None
+
+
+def _check_bakeable(scene: Scene, indices: Sequence[int], mats: Array) -> None:
+    """Before anything is written: every matrix a mesh is baked with must be invertible
+    (normals and winding need the inverse); XformtreeError located at the first that is not."""
+    idx = np.asarray(indices, dtype=np.int64)
+    sv = np.linalg.svd(mats[idx, :3, :3], compute_uv=False)  # (k, 3), descending
+    bad = np.flatnonzero(~(sv[:, -1] > _SINGULAR_RTOL * sv[:, 0]))
+    if bad.size:
+        frame = scene.frames[int(idx[bad[0]])]
+        more = f" (and {bad.size - 1} more)" if bad.size > 1 else ""
+        raise _frame_error(
+            scene,
+            frame,
+            f"the matrix its meshes are baked with is singular (a zero scale?){more}: "
+            "normals and winding need its inverse",
+        )
+
+
+def _bake(scene: Scene, frame: Frame, meshes: Sequence[Mesh], matrix: Array) -> list[Mesh]:
+    from ..mesh.bake import bake
+
+    try:
+        return [bake(m, matrix) for m in meshes]
+    except XformtreeError as e:
+        raise _frame_error(scene, frame, e.message) from None
+
+
+# --------------------------------------------------------------------------------------------
+# the command
+
+
+def apply_scene(
+    scene: str | os.PathLike[str] | Scene,
+    out: str | os.PathLike[str],
+    *,
+    time: float | None = None,
+    frame: str | None = None,
+    merge: bool = False,
+    to: str | None = None,
+    keep_hierarchy: bool = False,
+    overwrite: bool = False,
+    skip_existing: bool = False,
+    fsync: bool = True,
+) -> ApplyReport:
+    """Bake every mesh of ``scene`` (a scene file, or a loaded Scene) with its frame's world
+    matrix at ``time`` — or W_F⁻¹·W with ``frame=F`` — and write them to ``out`` (layouts
+    and rules in the module docstring).
+
+    ``overwrite`` replaces existing outputs, ``skip_existing`` keeps them (status
+    "skipped"); without either, an existing output is an XformtreeError and nothing is
+    written. ``fsync=False`` skips flushing each output to the disk (still atomic against
+    kills, not against power loss). Raises XformtreeError for bad data, located.
+    """
+    if overwrite and skip_existing:
+        raise XformtreeError("overwrite and skip_existing exclude each other")
+    single, fmt = check_output_args(out, merge=merge, to=to, keep_hierarchy=keep_hierarchy)
+    if not isinstance(scene, Scene):
+        from .. import load
+
+        scene = load(scene)
+    mode = "hierarchy" if keep_hierarchy else ("merge" if single else "folder")
+    report = ApplyReport(scene.source, mode, time, frame)
+    refuse_missing_meshes(scene, "apply bakes every mesh")
+    report.warnings += [
+        f"{f.location()}: {f.message}" if f.location() else f.message
+        for f in scene.findings
+        if f.code != "missing-mesh"
+    ]
+    frames = scene.frames
+    with_mesh = [i for i, f in enumerate(frames) if f.mesh is not None]
+    if not with_mesh:
+        raise XformtreeError(
+            "the scene has no mesh: apply bakes meshes, so it needs geometry",
+            file=scene.source,
+        )
+    source = _MeshSource(scene, time)
+    out_s = os.fspath(out)
+    if single:
+        assert fmt is not None
+        target = _single_path(out_s, fmt, scene.source)
+        plan = [(target, fmt)]
+    else:
+        folder = Path(out_s)
+        if folder.exists() and not folder.is_dir():
+            raise XformtreeError("OUT is a file, not a folder", file=out_s)
+        plan = []
+        for i in with_mesh:
+            f_fmt = fmt or source.native_format(frames[i])
+            plan.append((folder / f"{frames[i].path.lstrip('/')}.{f_fmt}", f_fmt))
+    mesh_files = sorted({f.mesh for f in frames if f.mesh is not None and not source.is_prim(f)})
+    _refuse_inputs(plan, _input_files(scene, mesh_files))
+    for p, _ in plan:
+        if p.is_dir():
+            raise XformtreeError("this output is a folder: expected a file name", file=str(p))
+    existing = {p for p, _ in plan if os.path.lexists(p)}
+    if existing and not (overwrite or skip_existing):
+        first = next(p for p, _ in plan if p in existing)
+        more = f" and {len(existing) - 1} more" if len(existing) > 1 else ""
+        raise XformtreeError(
+            f"output exists{more} (use --overwrite to replace or --skip-existing to keep)",
+            file=str(first),
+        )
+    mats = None
+    if not keep_hierarchy:
+        mats = _bake_matrices(scene, time, frame)
+        _check_bakeable(scene, with_mesh, mats)
+    opts = atomic.WriteOptions(overwrite=overwrite, fsync=fsync, sync_folder=False)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", XformtreeWarning)
+        if single:
+            target, fmt = plan[0]
+            paths = [frames[i].path for i in with_mesh]
+            if target in existing and skip_existing:
+                report.outputs.append(ApplyOutput(str(target), fmt, "skipped", paths))
+            else:
+                _prepare_folder(target.parent)
+                if keep_hierarchy:
+                    written = _write_hierarchy(
+                        scene, source, with_mesh, target, fmt, time, frame, opts
+                    )
+                else:
+                    assert mats is not None
+                    written = _write_merged(scene, source, with_mesh, mats, target, fmt, opts)
+                report.outputs.append(written)
+        else:
+            assert mats is not None
+            keep = existing if skip_existing else set()
+            _write_folder(scene, source, with_mesh, mats, plan, keep, opts, report)
+    report.warnings += [str(w.message) for w in caught if issubclass(w.category, XformtreeWarning)]
+    for w in caught:  # anything else is not ours to swallow
+        if not issubclass(w.category, XformtreeWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    if fsync:
+        for folder in sorted({str(Path(o.path).parent) for o in report.written}):
+            atomic.fsync_folder(folder)
+    return report
+
+
+def _prepare_folder(folder: Path) -> None:
+    """Create an output folder (proving it writable) and remove what killed runs left."""
+    atomic.check_writable_folder(folder if str(folder) else Path("."))
+    atomic.remove_stale_temporaries(folder)
+
+
+def _counts(out: ApplyOutput, meshes: Sequence[Mesh]) -> ApplyOutput:
+    out.meshes = len(meshes)
+    out.vertices = sum(m.n_vertices for m in meshes)
+    out.faces = sum(m.n_faces for m in meshes)
+    return out
+
+
+def _asset(scene: Scene, meshes: list[Mesh]) -> Any:
+    from ..mesh.formats import Asset
+
+    return Asset(meshes, up_axis=scene.up_axis, meters_per_unit=scene.meters_per_unit)
+
+
+def _write_folder(
+    scene: Scene,
+    source: _MeshSource,
+    with_mesh: Sequence[int],
+    mats: Array,
+    plan: Sequence[tuple[Path, str]],
+    keep: set[Path],
+    opts: atomic.WriteOptions,
+    report: ApplyReport,
+) -> None:
+    """One file per frame with a mesh; outputs in ``keep`` (existing, skip_existing) are
+    left as they are."""
+    from ..mesh.formats import write_mesh_file
+
+    frames = scene.frames
+    prepared: set[Path] = set()
+    for i, (target, fmt) in zip(with_mesh, plan, strict=True):
+        f = frames[i]
+        out = ApplyOutput(str(target), fmt, "written", [f.path])
+        if target in keep:
+            out.status = "skipped"
+            report.outputs.append(out)
+            continue
+        meshes = source.meshes(f)
+        if not meshes:
+            continue
+        baked = _bake(scene, f, meshes, mats[i])
+        names = _folder_names(f.path, baked)
+        baked = [m.replace(name=n) for m, n in zip(baked, names, strict=True)]
+        if target.parent not in prepared:
+            _prepare_folder(target.parent)
+            prepared.add(target.parent)
+        write_mesh_file(_asset(scene, baked), target, fmt, opts=opts)
+        report.outputs.append(_counts(out, baked))
+
+
+def _write_merged(
+    scene: Scene,
+    source: _MeshSource,
+    with_mesh: Sequence[int],
+    mats: Array,
+    target: Path,
+    fmt: str,
+    opts: atomic.WriteOptions,
+) -> ApplyOutput:
+    from ..mesh.formats import write_mesh_file
+
+    frames = scene.frames
+    usd = fmt in USD_FORMATS
+    everything: list[Mesh] = []
+    for i in with_mesh:
+        f = frames[i]
+        meshes = source.meshes(f)
+        if not meshes:
+            continue
+        baked = _bake(scene, f, meshes, mats[i])
+        names = (
+            _leaf_names(scene, i, baked, source.is_prim(f)) if usd else _folder_names(f.path, baked)
+        )
+        everything += [m.replace(name=n) for m, n in zip(baked, names, strict=True)]
+    if not everything:
+        raise XformtreeError(
+            "no mesh of the scene has any point: nothing to write", file=scene.source
+        )
+    write_mesh_file(_asset(scene, everything), target, fmt, opts=opts)
+    return _counts(
+        ApplyOutput(str(target), fmt, "written", [frames[i].path for i in with_mesh]), everything
+    )
+
+
+def _hierarchy_locals(
+    scene: Scene, time: float | None, frame: str | None
+) -> tuple[Array, NDArray[np.bool_]]:
+    """(locals to write (N, 4, 4), which frames reset the xform stack (N,)).
+
+    The frames composed from the world (compose parent -1: the roots and USD's
+    ``!resetXformStack!`` prims) get W_F⁻¹ in front with ``frame=F``; the composition then
+    gives W_F⁻¹·W for every frame.
+    """
+    local = np.array(scene.local(time))
+    from_world = scene.compose_parents < 0
+    reset = from_world & (scene.parents >= 0)
+    if frame is not None:
+        world = scene.world(time)
+        local[from_world] = _to_frame(scene, world, frame) @ world[from_world]
+    return local, reset
+
+
+def _write_hierarchy(
+    scene: Scene,
+    source: _MeshSource,
+    with_mesh: Sequence[int],
+    target: Path,
+    fmt: str,
+    time: float | None,
+    frame: str | None,
+    opts: atomic.WriteOptions,
+) -> ApplyOutput:
+    """The meshes (unbaked) through meshio's USD writer into the temporary file, then the
+    frames' prims and xformOps authored on that layer, then the atomic rename."""
+    from pxr import Sdf, Tf, Vt
+
+    from ..io.usd.write import gf_matrix  # the USD adapter's one transpose
+    from ..mesh.formats import write_mesh_file
+
+    local, reset = _hierarchy_locals(scene, time, frame)
+    frames = scene.frames
+    meshes: list[Mesh] = []
+    for i in with_mesh:
+        got = source.meshes(frames[i])
+        names = _leaf_names(scene, i, got, source.is_prim(frames[i]))
+        meshes += [m.replace(name=n) for m, n in zip(got, names, strict=True)]
+    if not meshes:
+        raise XformtreeError(
+            "no mesh of the scene has any point: nothing to write", file=scene.source
+        )
+    inner = atomic.WriteOptions(overwrite=True, fsync=False, sync_folder=False)
+    eye = np.eye(4)
+    try:
+        with atomic.atomic_path(target, opts) as tmp:
+            write_mesh_file(_asset(scene, meshes), tmp, fmt, opts=inner)
+            layer = Sdf.Layer.FindOrOpen(str(tmp))
+            if layer is None:
+                raise XformtreeError("USD could not reopen the file it wrote", file=str(target))
+            matrix_t = Sdf.ValueTypeNames.Matrix4d
+            tokens_t = Sdf.ValueTypeNames.TokenArray
+            with Sdf.ChangeBlock():
+                for i, f in enumerate(frames):
+                    order = ["!resetXformStack!"] if reset[i] else []
+                    if not np.array_equal(local[i], eye):
+                        order.append("xformOp:transform")
+                    # a USD pass-through prim (Scope…) stays one unless it needs ops now
+                    kind = "Scope" if not (order or getattr(f, "xformable", True)) else "Xform"
+                    spec = _frame_spec(layer, f.path, kind)
+                    if "xformOp:transform" in order:
+                        attr = Sdf.AttributeSpec(spec, "xformOp:transform", matrix_t)
+                        attr.default = gf_matrix(local[i])
+                    if order:
+                        attr = Sdf.AttributeSpec(
+                            spec, "xformOpOrder", tokens_t, Sdf.VariabilityUniform
+                        )
+                        attr.default = Vt.TokenArray(order)
+            layer.documentation = (
+                f"Written by xformtree apply --keep-hierarchy from {Path(scene.source or '').name}"
+            )
+            if not layer.Save():
+                raise XformtreeError("USD could not write this file", file=str(target))
+            del layer
+    except Tf.ErrorException as e:
+        detail = "; ".join(ln.strip() for ln in str(e).splitlines() if ln.strip())
+        raise XformtreeError(
+            f"USD refused to write this stage ({detail})", file=str(target)
+        ) from None
+    return _counts(
+        ApplyOutput(str(target), fmt, "written", [frames[i].path for i in with_mesh]), meshes
+    )
+
+
+def _frame_spec(layer: Any, path: str, kind: str) -> Any:
+    """The prim spec of a frame, of type ``kind`` (Xform or Scope) unless it is a Mesh
+    already; missing ancestors (prims that are not frames) are made Scopes."""
+    from pxr import Sdf
+
+    spec = layer.GetPrimAtPath(path)
+    if spec is None:
+        sdf_path = Sdf.Path(path)
+        parent = layer.pseudoRoot
+        for prefix in sdf_path.GetPrefixes()[:-1]:
+            got = layer.GetPrimAtPath(prefix)
+            parent = (
+                got
+                if got is not None
+                else Sdf.PrimSpec(parent, prefix.name, Sdf.SpecifierDef, "Scope")
+            )
+        return Sdf.PrimSpec(parent, sdf_path.name, Sdf.SpecifierDef, kind)
+    if spec.typeName != "Mesh":
+        spec.typeName = kind
+    return spec

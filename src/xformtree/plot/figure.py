@@ -1,0 +1,819 @@
+"""Pictures of scenes: every frame as an axis triad, its name, a line to its parent, meshes.
+
+Drawing conventions
+- Axis triads: x red, y green, z blue, each drawn along the (normalized) column of the
+  frame's world matrix, so a sheared frame shows non-perpendicular axes and a mirrored one a
+  left-handed triad. Length: ``axes_length`` or :func:`auto_axes_length` (the scene's size).
+- Orthographic projection with equal scales on both screen axes, so angles and lengths in
+  planes facing the viewer look right. The scene's up axis (``Scene.up_axis``, Y or Z) points
+  up on the screen for every view but ``top``.
+- Views (:func:`parse_view`): ``front`` looks at the scene from its front (Y-up: from +Z
+  towards -Z; Z-up: from -Y towards +Y), ``side`` from +X, ``top`` from above (X to the
+  right), ``iso`` from the isometric direction (+X, up, front), or ``AZ,EL`` in degrees:
+  azimuth about the up axis from +X (counter-clockwise seen from above: -90 is ``front``,
+  0 is ``side``) and elevation above the horizon, as matplotlib's ``view_init``.
+- Meshes (``wire``: polygon edges, light grey; ``solid``: flat-shaded triangles drawn far to
+  near; ``none``). Triads, lines and names are drawn over the meshes.
+
+:class:`Camera` is the projection the picture uses, exposed so that a caller (or a test)
+can find a world point's pixel: ``camera.project(points)`` -> (N, 2) pixel coordinates
+(column, row) from the image's top-left corner.
+
+matplotlib (and Pillow for GIFs) are imported only inside the drawing functions; pictures
+are drawn on a bare ``Figure`` with the Agg canvas (no pyplot, no display needed).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import XformtreeError
+
+if TYPE_CHECKING:
+    from ..mesh.formats import Mesh
+    from ..scene.model import Scene
+
+__all__ = [
+    "AXIS_COLORS",
+    "FORMATS",
+    "MESH_MODES",
+    "VIEWS",
+    "Camera",
+    "PlotResult",
+    "animate_scene",
+    "auto_axes_length",
+    "camera_rotation",
+    "fit_camera",
+    "parse_size",
+    "parse_times",
+    "parse_view",
+    "plot_scene",
+]
+
+Array = NDArray[np.float64]
+
+#: Named views: (azimuth, elevation) in degrees, about the scene's up axis.
+VIEWS: dict[str, tuple[float, float]] = {
+    "iso": (-45.0, math.degrees(math.atan(1 / math.sqrt(2)))),  # 35.264°: true isometric
+    "front": (-90.0, 0.0),
+    "top": (-90.0, 90.0),
+    "side": (0.0, 0.0),
+}
+#: Picture formats by extension (GIF only with animation).
+FORMATS = ("png", "svg")
+MESH_MODES = ("wire", "solid", "none")
+#: x, y, z axis colours (RGB in [0, 1]).
+AXIS_COLORS = ((0.84, 0.10, 0.11), (0.10, 0.63, 0.17), (0.12, 0.35, 0.90))
+_PARENT_COLOR = (0.45, 0.45, 0.45)
+_WIRE_COLOR = (0.55, 0.58, 0.62)
+_SOLID_COLOR = np.array([0.72, 0.76, 0.82])
+_MAX_SIZE = 8000
+#: Frames beyond which names are not drawn (they would cover the picture).
+MAX_LABELS = 400
+_DENSE = 300  # frames beyond which triads are drawn thinner
+_LABEL_PT = 8.0  # label font size, points
+_PT = 72.0 / 100  # points per pixel at the pictures' 100 dpi
+_MAX_ANIMATION_FRAMES = 2000
+_DPI = 100
+
+# World -> display coordinates (east, north, up), right-handed, up = display z.
+_TO_DISPLAY = {
+    "Z": np.eye(3),
+    # Y up: east = X, north = -Z, up = Y (front viewer at +Z, as Y-up tools put it).
+    "Y": np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]),
+}
+
+
+# --------------------------------------------------------------------------------------------
+# parsing
+
+
+def parse_view(text: str) -> tuple[float, float]:
+    """(azimuth, elevation) in degrees of a view: a name of :data:`VIEWS` or ``AZ,EL``."""
+    key = text.strip().lower()
+    if key in VIEWS:
+        return VIEWS[key]
+    parts = key.split(",")
+    if len(parts) == 2:
+        try:
+            az, el = float(parts[0]), float(parts[1])
+        except ValueError:
+            pass
+        else:
+            if math.isfinite(az) and math.isfinite(el) and -90.0 <= el <= 90.0:
+                return az, el
+            raise XformtreeError(
+                f"view {text!r}: expected a finite azimuth and an elevation in [-90, 90]"
+            )
+    raise XformtreeError(
+        f"unknown view {text!r}: expected {', '.join(VIEWS)} or AZ,EL (degrees, e.g. -60,30)"
+    )
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``WxH`` in pixels -> (W, H); each between 16 and 8000."""
+    m = re.fullmatch(r"\s*(\d+)\s*[xX×]\s*(\d+)\s*", text)
+    if m is None:
+        raise XformtreeError(f"size {text!r}: expected WxH in pixels, e.g. 800x600")
+    w, h = int(m[1]), int(m[2])
+    if not (16 <= w <= _MAX_SIZE and 16 <= h <= _MAX_SIZE):
+        raise XformtreeError(f"size {text!r}: width and height must be 16 … {_MAX_SIZE} pixels")
+    return w, h
+
+
+def parse_times(text: str) -> Array:
+    """``A:B:STEP`` -> the times A, A+STEP, … up to B included (within 1e-9 of a step)."""
+    parts = text.split(":")
+    try:
+        if len(parts) != 3:
+            raise ValueError
+        a, b, step = (float(p) for p in parts)
+    except ValueError:
+        raise XformtreeError(f"times {text!r}: expected A:B:STEP, e.g. 0:360:10") from None
+    if not all(math.isfinite(v) for v in (a, b, step)):
+        raise XformtreeError(f"times {text!r}: expected finite numbers")
+    if step <= 0 or b < a:
+        raise XformtreeError(f"times {text!r}: expected A <= B and STEP > 0")
+    n = math.floor((b - a) / step + 1e-9) + 1
+    if n > _MAX_ANIMATION_FRAMES:
+        raise XformtreeError(
+            f"times {text!r}: {n} pictures; at most {_MAX_ANIMATION_FRAMES} (use a larger STEP)"
+        )
+    return a + step * np.arange(n, dtype=np.float64)
+
+
+# --------------------------------------------------------------------------------------------
+# the camera
+
+
+def camera_rotation(azimuth: float, elevation: float, up_axis: str = "Y") -> Array:
+    """(3, 3) world -> camera rotation; its rows are the screen's right, the screen's up and
+    the direction towards the viewer, in world coordinates. Degrees, see the module doc."""
+    if up_axis not in _TO_DISPLAY:
+        raise XformtreeError(f"up axis {up_axis!r}: expected Y or Z")
+    az, el = math.radians(azimuth), math.radians(elevation)
+    toward = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+    right = np.array([-math.sin(az), math.cos(az), 0.0])
+    up = np.cross(toward, right)
+    return np.stack([right, up, toward]) @ _TO_DISPLAY[up_axis]
+
+
+@dataclass(frozen=True)
+class Camera:
+    """An orthographic camera fitted to a picture of ``size`` (W, H) pixels.
+
+    ``rotation`` (3, 3) maps world coordinates to camera coordinates (x right, y up, z
+    towards the viewer); ``xlim``/``ylim`` are the camera x and y at the picture's edges,
+    with equal pixels per unit on both axes.
+    """
+
+    rotation: Array
+    xlim: tuple[float, float]
+    ylim: tuple[float, float]
+    size: tuple[int, int]
+
+    @property
+    def pixels_per_unit(self) -> float:
+        return self.size[0] / (self.xlim[1] - self.xlim[0])
+
+    def view(self, points: ArrayLike) -> Array:
+        """(N, 3) camera coordinates of (N, 3) world points (z: larger is nearer)."""
+        return np.asarray(points, dtype=np.float64).reshape(-1, 3) @ self.rotation.T
+
+    def project(self, points: ArrayLike) -> Array:
+        """(N, 2) pixel coordinates (column, row) of (N, 3) world points, measured from the
+        image's top-left corner (pixel (i, j) covers [i, i+1) x [j, j+1))."""
+        v = self.view(points)
+        w, h = self.size
+        col = (v[:, 0] - self.xlim[0]) / (self.xlim[1] - self.xlim[0]) * w
+        row = (self.ylim[1] - v[:, 1]) / (self.ylim[1] - self.ylim[0]) * h
+        return np.stack([col, row], axis=1)
+
+
+def fit_camera(
+    rotation: ArrayLike, points: ArrayLike, size: tuple[int, int], margin: float = 0.1
+) -> Camera:
+    """The camera with this rotation that shows every one of ``points`` (N, 3), centred,
+    with ``margin`` (a fraction of the picture) left free on each side."""
+    rot = np.asarray(rotation, dtype=np.float64)
+    v = np.asarray(points, dtype=np.float64).reshape(-1, 3) @ rot.T
+    lo, hi = (v[:, :2].min(axis=0), v[:, :2].max(axis=0)) if len(v) else (np.zeros(2),) * 2
+    centre = (lo + hi) / 2
+    extent = np.maximum(hi - lo, 1e-9)
+    w, h = size
+    inner = 1.0 - 2.0 * margin
+    units_per_pixel = max(extent[0] / (w * inner), extent[1] / (h * inner))
+    if not (math.isfinite(units_per_pixel) and units_per_pixel > 0):
+        units_per_pixel = 1.0 / min(w, h)
+    half_w, half_h = w * units_per_pixel / 2, h * units_per_pixel / 2
+    return Camera(
+        rot,
+        (float(centre[0] - half_w), float(centre[0] + half_w)),
+        (float(centre[1] - half_h), float(centre[1] + half_h)),
+        (int(w), int(h)),
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# content: what is drawn, gathered once per picture or animation
+
+
+@dataclass
+class _MeshData:
+    vertices: Array  # (V, 3) local
+    edges: NDArray[np.int64]  # (E, 2) unique polygon edges
+    triangles: NDArray[np.int64]  # (T, 3)
+    corners: Array  # (8, 3) local bounding box
+
+
+@dataclass
+class _Content:
+    scene: Any
+    shown: NDArray[np.int64]  # frame indices drawn
+    names: list[str]
+    lines: NDArray[np.int64]  # (K, 2): (child, parent) frame indices, both shown
+    meshes: list[tuple[int, _MeshData]] = field(default_factory=list)  # (frame index, mesh)
+
+
+def _polygon_edges(face_counts: NDArray[np.int64], face_indices: NDArray[np.int64]) -> Any:
+    """(E, 2) unique undirected edges of polygons (each face's consecutive corners)."""
+    counts = np.asarray(face_counts, dtype=np.int64)
+    idx = np.asarray(face_indices, dtype=np.int64)
+    if idx.size == 0:
+        return np.zeros((0, 2), dtype=np.int64)
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    face = np.repeat(np.arange(len(counts)), counts)
+    pos = np.arange(idx.size)
+    first = starts[face]
+    nxt = first + (pos - first + 1) % counts[face]
+    edges = np.sort(np.stack([idx[pos], idx[nxt]], axis=1), axis=1)
+    edges = edges[edges[:, 0] != edges[:, 1]]
+    return np.unique(edges, axis=0)
+
+
+def _mesh_data(mesh: Mesh) -> _MeshData:
+    v = np.asarray(mesh.vertices, dtype=np.float64)
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    corners = np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )
+    tri = mesh.triangles() if mesh.n_faces else np.zeros((0, 3), dtype=np.int64)
+    return _MeshData(v, _polygon_edges(mesh.face_counts, mesh.face_indices), tri, corners)
+
+
+def _merge(datas: Sequence[_MeshData]) -> _MeshData | None:
+    datas = [d for d in datas if len(d.vertices)]
+    if not datas:
+        return None
+    if len(datas) == 1:
+        return datas[0]
+    offsets = np.cumsum([0] + [len(d.vertices) for d in datas[:-1]])
+    verts = np.concatenate([d.vertices for d in datas])
+    return _MeshData(
+        verts,
+        np.concatenate([d.edges + o for d, o in zip(datas, offsets, strict=True)]),
+        np.concatenate([d.triangles + o for d, o in zip(datas, offsets, strict=True)]),
+        np.concatenate([d.corners for d in datas]),
+    )
+
+
+def _missing_mesh_error(scene: Scene, index: int, path: str) -> XformtreeError:
+    frame = scene.frames[index]
+    for f in scene.findings:
+        if f.code == "missing-mesh" and (f.frame in (None, frame.path)) and path in f.message:
+            return XformtreeError(
+                f"{f.message} (plot draws meshes; --meshes none draws the frames only)",
+                file=f.file,
+                line=f.line,
+                col=f.col,
+            )
+    src = frame.source
+    return XformtreeError(
+        f"frame {frame.path}: mesh file not found: {path} (plot draws meshes; --meshes none "
+        "draws the frames only)",
+        file=src[0] if src else None,
+        line=src[1] if src else None,
+        col=src[2] if src else None,
+    )
+
+
+def _usd_meshes(scene: Scene, wanted: list[tuple[int, str]]) -> dict[int, _MeshData]:
+    """Meshes of UsdGeom.Mesh prims, in their own local space (one stage, opened once)."""
+    from pxr import Usd, UsdGeom
+
+    from ..mesh import formats as meshio
+
+    source = str(scene.source)
+    stage = Usd.Stage.Open(source)
+    if stage is None:
+        raise XformtreeError("cannot open the stage to read its meshes", file=source)
+    out: dict[int, _MeshData] = {}
+    for i, prim_path in wanted:
+        prim = stage.GetPrimAtPath(prim_path)
+        if not prim or not prim.IsA(UsdGeom.Mesh):
+            continue
+        mesh = meshio.usd_mesh_from_prim(UsdGeom.Mesh(prim), Path(source))
+        if mesh is not None and mesh.n_vertices:
+            out[i] = _mesh_data(mesh)
+    return out
+
+
+def _content(scene: Scene, frames: Sequence[str] | None, meshes: str) -> _Content:
+    n = len(scene)
+    if n == 0:
+        raise XformtreeError("the scene has no frames: nothing to plot", file=scene.source)
+    shown = scene.select(list(frames)) if frames else np.arange(n, dtype=np.int64)
+    mask = np.zeros(n, dtype=bool)
+    mask[shown] = True
+    parents = np.asarray(scene.parents, dtype=np.int64)
+    child = shown[parents[shown] >= 0]
+    child = child[mask[parents[child]]]
+    content = _Content(
+        scene,
+        shown,
+        [scene.frames[i].name for i in shown.tolist()],
+        np.stack([child, parents[child]], axis=1),
+    )
+    if meshes == "none":
+        return content
+    usd_prefix = "usd:"
+    files: dict[str, _MeshData | None] = {}
+    usd_wanted: list[tuple[int, str]] = []
+    for i in shown.tolist():
+        mesh_path = scene.frames[i].mesh
+        if mesh_path is None:
+            continue
+        if mesh_path.startswith(usd_prefix):
+            usd_wanted.append((i, mesh_path[len(usd_prefix) :]))
+            continue
+        if mesh_path not in files:
+            if not os.path.isfile(mesh_path):
+                raise _missing_mesh_error(scene, i, mesh_path)
+            from ..mesh.formats import read_mesh_file
+
+            asset = read_mesh_file(mesh_path)
+            files[mesh_path] = _merge([_mesh_data(m) for m in asset.meshes])
+        data = files[mesh_path]
+        if data is not None:
+            content.meshes.append((i, data))
+    if usd_wanted:
+        found = _usd_meshes(scene, usd_wanted)
+        content.meshes.extend((i, found[i]) for i, _ in usd_wanted if i in found)
+    return content
+
+
+@dataclass
+class _Geometry:
+    origins: Array  # (S, 3) shown frames
+    axes: Array  # (S, 3, 3): [frame, axis, xyz] unit directions (zero for a null column)
+    meshes: list[tuple[Array, _MeshData]]  # (world vertices, mesh)
+    corners: Array  # (K, 3) world bounding-box corners of the meshes
+
+
+def _geometry(content: _Content, time: float | None, *, with_meshes: bool = True) -> _Geometry:
+    world = np.asarray(content.scene.world(time))
+    w = world[content.shown]
+    origins = w[:, :3, 3].copy()
+    cols = np.swapaxes(w[:, :3, :3], 1, 2)  # [frame, axis, xyz]: the columns
+    norms = np.linalg.norm(cols, axis=2, keepdims=True)
+    axes = np.divide(cols, norms, out=np.zeros_like(cols), where=norms > 1e-300)
+    meshes: list[tuple[Array, _MeshData]] = []
+    corners: list[Array] = []
+    for i, data in content.meshes:
+        m = world[i]
+        if with_meshes:
+            meshes.append((data.vertices @ m[:3, :3].T + m[:3, 3], data))
+        corners.append(data.corners @ m[:3, :3].T + m[:3, 3])
+    return _Geometry(
+        origins, axes, meshes, np.concatenate(corners) if corners else np.zeros((0, 3))
+    )
+
+
+def auto_axes_length(
+    scene: Scene, time: float | None = None, frames: Sequence[str] | None = None
+) -> float:
+    """The default triad length: 6% of the diagonal of the box around the frame origins and
+    mesh boxes, at most half the median distance from a frame to its parent and at most
+    0.35·diagonal/∛N for N frames (dense scenes get shorter triads); 1 when all of these
+    are zero (one frame and no mesh)."""
+    content = _content(scene, frames, "wire")
+    return _axes_length([_geometry(content, time)], content)
+
+
+def _axes_length(geoms: Sequence[_Geometry], content: _Content) -> float:
+    pts = np.concatenate([np.concatenate([g.origins, g.corners]) for g in geoms])
+    diag = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+    caps = [0.06 * diag, 0.35 * diag / len(content.shown) ** (1 / 3)]
+    if len(content.lines):
+        pos = np.full(len(content.scene), -1, dtype=np.int64)
+        pos[content.shown] = np.arange(len(content.shown))
+        a, b = pos[content.lines[:, 0]], pos[content.lines[:, 1]]
+        d = np.concatenate([np.linalg.norm(g.origins[a] - g.origins[b], axis=1) for g in geoms])
+        d = d[d > 1e-12]
+        if len(d):
+            caps.append(0.5 * float(np.median(d)))
+    caps = [c for c in caps if c > 0 and math.isfinite(c)]
+    return min(caps) if caps else 1.0
+
+
+# --------------------------------------------------------------------------------------------
+# drawing
+
+
+@dataclass
+class PlotResult:
+    """What was drawn: the output file, the camera (the same for every picture of an
+    animation), the triad length, the indices of the frames shown, and the times drawn."""
+
+    path: Path
+    camera: Camera
+    axes_length: float
+    shown: NDArray[np.int64]
+    times: list[float | None]
+
+
+def _import_matplotlib() -> Any:
+    try:
+        import matplotlib
+    except ImportError:
+        raise XformtreeError(
+            "plotting needs matplotlib: pip install 'xformtree[plot]' (or pip install matplotlib)"
+        ) from None
+    return matplotlib
+
+
+def _check_output(output: str | os.PathLike[str], allowed: Sequence[str]) -> tuple[Path, str]:
+    out = Path(output)
+    ext = out.suffix.lower().lstrip(".")
+    if ext not in allowed:
+        raise XformtreeError(
+            f"output {out.name!r}: expected a file name ending in "
+            + " or ".join(f".{a}" for a in allowed),
+            file=str(out),
+        )
+    folder = out.parent
+    if not folder.is_dir():
+        what = "is not a folder" if folder.exists() else "does not exist"
+        raise XformtreeError(f"output folder {what}", file=str(folder))
+    if out.is_dir():
+        raise XformtreeError("output is a folder, not a file", file=str(out))
+    return out, ext
+
+
+def _new_figure(size: tuple[int, int]) -> tuple[Any, Any]:
+    _import_matplotlib()
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(size[0] / _DPI, size[1] / _DPI), dpi=_DPI, facecolor="white")
+    FigureCanvasAgg(fig)
+    ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
+    return fig, ax
+
+
+def _shaded(tri: Array) -> Array:
+    """(T, 3) RGB of flat-shaded triangles (T, 3, 3) in camera coordinates (two-sided,
+    a light above-left of the viewer)."""
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    nn = np.linalg.norm(n, axis=1, keepdims=True)
+    n = np.divide(n, nn, out=np.zeros_like(n), where=nn > 0)
+    light = np.array([-0.35, 0.55, 1.0])
+    shade = 0.35 + 0.65 * np.abs(n @ (light / np.linalg.norm(light)))
+    return np.clip(shade[:, None] * _SOLID_COLOR, 0.0, 1.0)
+
+
+def _subdivide(tri: Array, max_edge: float, budget: int = 200_000) -> Array:
+    """Split triangles (T, 3, 3) into four at their edge midpoints until no edge is longer
+    than ``max_edge`` (or the count would pass ``budget``): small pieces make the painter's
+    far-to-near order right where large faces of one mesh meet small ones of another."""
+    while len(tri):
+        e = np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max(axis=1)
+        big = e > max_edge
+        n_big = int(big.sum())
+        if n_big == 0 or len(tri) + 3 * n_big > budget:
+            break
+        t = tri[big]
+        m01, m12, m20 = (t[:, 0] + t[:, 1]) / 2, (t[:, 1] + t[:, 2]) / 2, (t[:, 2] + t[:, 0]) / 2
+        parts = [
+            np.stack(p, axis=1)
+            for p in (
+                (t[:, 0], m01, m20),
+                (m01, t[:, 1], m12),
+                (m20, m12, t[:, 2]),
+                (m01, m12, m20),
+            )
+        ]
+        tri = np.concatenate([tri[~big], *parts])
+    return tri
+
+
+def _mesh_collection(geom: _Geometry, rot: Array, mode: str, max_edge: float) -> Any:
+    """One collection for every mesh (one painter's order across meshes for ``solid``)."""
+    from matplotlib.collections import LineCollection, PolyCollection
+
+    views = [(vw @ rot.T, d) for vw, d in geom.meshes]
+    if mode == "wire":
+        segs = [v[d.edges][:, :, :2] for v, d in views if len(d.edges)]
+        if not segs:
+            return None
+        return LineCollection(
+            np.concatenate(segs), colors=[_WIRE_COLOR], linewidths=0.5, alpha=0.6, zorder=1
+        )
+    tris = [v[d.triangles] for v, d in views if len(d.triangles)]
+    if mode != "solid" or not tris:
+        return None
+    tri = _subdivide(np.concatenate(tris), max_edge)
+    order = np.argsort(tri[:, :, 2].mean(axis=1), kind="stable")  # far first
+    tri = tri[order]
+    colors = _shaded(tri)
+    return PolyCollection(
+        tri[:, :, :2], facecolors=colors, edgecolors=colors, linewidths=0.25, zorder=1
+    )
+
+
+def _draw(
+    ax: Any,
+    camera: Camera,
+    content: _Content,
+    geom: _Geometry,
+    *,
+    length: float,
+    meshes: str,
+    labels: bool,
+    caption: str,
+) -> None:
+    from matplotlib import patheffects
+    from matplotlib.collections import LineCollection
+
+    ax.clear()
+    ax.set_axis_off()
+    ax.set_xlim(*camera.xlim)
+    ax.set_ylim(*camera.ylim)
+    ax.set_aspect("auto")  # the limits already give equal units per pixel on both axes
+    rot = camera.rotation
+    if meshes != "none":
+        # solid: pieces at most ~12 pixels across
+        coll = _mesh_collection(geom, rot, meshes, 12.0 / camera.pixels_per_unit)
+        if coll is not None:
+            ax.add_collection(coll)
+    o = geom.origins @ rot.T
+    pos = np.full(len(content.scene), -1, dtype=np.int64)
+    pos[content.shown] = np.arange(len(content.shown))
+    if len(content.lines):
+        segs = np.stack([o[pos[content.lines[:, 1]], :2], o[pos[content.lines[:, 0]], :2]], axis=1)
+        ax.add_collection(
+            LineCollection(
+                segs, colors=[_PARENT_COLOR], linewidths=0.9, linestyles=(0, (4, 2)), zorder=2
+            )
+        )
+    # every axis of every frame as a segment, far to near, over the meshes
+    tips = (geom.origins[:, None, :] + length * geom.axes) @ rot.T  # (S, 3, 3)
+    segs = np.stack([np.repeat(o[:, None, :], 3, axis=1), tips], axis=2).reshape(-1, 2, 3)
+    colors = np.tile(np.asarray(AXIS_COLORS), (len(o), 1))
+    keep = np.linalg.norm(geom.axes, axis=2).reshape(-1) > 0
+    segs, colors = segs[keep], colors[keep]
+    order = np.argsort(segs[:, :, 2].mean(axis=1), kind="stable")
+    ax.add_collection(
+        LineCollection(
+            segs[order][:, :, :2],
+            colors=colors[order],
+            linewidths=2.2 if len(o) <= _DENSE else 1.0,
+            zorder=3,
+            capstyle="round",
+        )
+    )
+    ax.scatter(o[:, 0], o[:, 1], s=10 if len(o) <= _DENSE else 2, c="black", zorder=4, linewidths=0)
+    fig = ax.figure
+    if labels and len(content.names) <= MAX_LABELS:
+        halo = [patheffects.withStroke(linewidth=2.5, foreground="white")]
+        fractions = np.linspace(0.15, 1.0, 8)
+        axis_pts = geom.origins[:, None, None, :] + (
+            length * fractions[None, None, :, None] * geom.axes[:, :, None, :]
+        )
+        offsets = _label_offsets(
+            camera.project(geom.origins), content.names, camera.project(axis_pts.reshape(-1, 3))
+        )
+        for (x, y), name, (dx, dy) in zip(
+            o[:, :2].tolist(), content.names, offsets.tolist(), strict=True
+        ):
+            ax.annotate(
+                name,
+                (x, y),
+                xytext=(dx * _PT, -dy * _PT),
+                textcoords="offset points",
+                ha="left",
+                va="top",
+                fontsize=_LABEL_PT,
+                zorder=5,
+                path_effects=halo,
+                annotation_clip=False,
+            )
+    # the world axes, bottom-left; positions in inches from the figure's corner, so SVG
+    # (72 dpi inside matplotlib) and PNG agree
+    inch = fig.dpi_scale_trans
+    w, h = camera.size
+    base = np.array([46.0, 34.0]) / _DPI
+    glen = (0.04 * min(w, h) + 6.0) / _DPI
+    for k, letter in enumerate("XYZ"):
+        d = rot[:2, k]
+        end = base + glen * d
+        ax.plot(
+            [base[0], end[0]],
+            [base[1], end[1]],
+            color=AXIS_COLORS[k],
+            lw=1.4,
+            transform=inch,
+            zorder=6,
+            solid_capstyle="round",
+            clip_on=False,
+        )
+        lx, ly = base + (glen + 7.0 / _DPI) * d
+        ax.text(lx, ly, letter, transform=inch, fontsize=7, color=AXIS_COLORS[k],
+                ha="center", va="center", zorder=6)  # fmt: skip
+    if labels and len(content.names) > MAX_LABELS:
+        caption += f" · names not drawn ({len(content.names)} frames; choose some with --frames)"
+    if caption:
+        ax.text(6 / _DPI, (h - 5) / _DPI, caption, transform=inch, fontsize=7,
+                color=(0.35, 0.35, 0.35), ha="left", va="top", zorder=6)  # fmt: skip
+
+
+def _label_offsets(origins_px: Array, names: Sequence[str], obstacles_px: Array) -> Array:
+    """(N, 2) offsets in pixels (x right, y down) of each label's top-left corner from its
+    frame's origin: of a few places around the origin, the one whose box covers the fewest
+    labels placed before it (in frame order), then the fewest ``obstacles_px`` (M, 2)
+    points (the axes), then the first in the list."""
+    char_w, box_h = 0.62 * _LABEL_PT / 72 * _DPI, 1.2 * _LABEL_PT / 72 * _DPI
+    placed = np.zeros((0, 4))
+    obs = np.asarray(obstacles_px, dtype=np.float64).reshape(-1, 2)
+    out = np.zeros((len(names), 2))
+    for k, ((px, py), name) in enumerate(zip(origins_px.tolist(), names, strict=True)):
+        bw = char_w * len(name)
+        cands = np.array([
+            (5.0, 4.0), (5.0, -4.0 - box_h), (-5.0 - bw, 4.0), (-5.0 - bw, -4.0 - box_h),
+            (5.0, 6.0 + box_h), (5.0, -6.0 - 2 * box_h), (-5.0 - bw, 6.0 + box_h),
+            (-5.0 - bw, -6.0 - 2 * box_h), (-bw / 2, 8.0), (-bw / 2, -8.0 - box_h),
+        ])  # fmt: skip
+        x0, y0 = px + cands[:, 0], py + cands[:, 1]  # (C,) top-left corners, y down
+        x1, y1 = x0 + bw, y0 + box_h
+        overlaps = (
+            (x0[:, None] < placed[None, :, 2]) & (placed[None, :, 0] < x1[:, None])
+            & (y0[:, None] < placed[None, :, 3]) & (placed[None, :, 1] < y1[:, None])
+        ).sum(axis=1)  # fmt: skip
+        covered = (
+            (x0[:, None] <= obs[None, :, 0]) & (obs[None, :, 0] <= x1[:, None])
+            & (y0[:, None] <= obs[None, :, 1]) & (obs[None, :, 1] <= y1[:, None])
+        ).sum(axis=1)  # fmt: skip
+        best = int(np.argmin(overlaps * 100_000 + covered))
+        placed = np.vstack([placed, [x0[best], y0[best], x1[best], y1[best]]])
+        out[k] = cands[best]
+    return out
+
+
+def _fit(geoms: Sequence[_Geometry], length: float, rot: Array, size: tuple[int, int]) -> Camera:
+    pts = [
+        np.concatenate(
+            [g.origins, (g.origins[:, None, :] + length * g.axes).reshape(-1, 3), g.corners]
+        )
+        for g in geoms
+    ]
+    return fit_camera(rot, np.concatenate(pts), size)
+
+
+def _time_text(t: float | None) -> str:
+    return "time: default" if t is None else f"time {t:g}"
+
+
+def _caption(scene: Scene, view: str | tuple[float, float], az: float, el: float) -> str:
+    name = os.path.basename(str(scene.source)) if scene.source else "scene"
+    vname = view if isinstance(view, str) and view.strip().lower() in VIEWS else f"{az:g},{el:g}"
+    return f"{name} · {{time}} · view {vname} · {scene.up_axis} up"
+
+
+def _prepare(
+    scene: Scene,
+    view: str | tuple[float, float],
+    meshes: str,
+    frames: Sequence[str] | None,
+    size: tuple[int, int],
+) -> tuple[_Content, Array, str]:
+    if meshes not in MESH_MODES:
+        raise XformtreeError(f"meshes {meshes!r}: expected one of {', '.join(MESH_MODES)}")
+    w, h = (int(size[0]), int(size[1]))
+    if not (16 <= w <= _MAX_SIZE and 16 <= h <= _MAX_SIZE):
+        raise XformtreeError(f"size {w}x{h}: width and height must be 16 … {_MAX_SIZE} pixels")
+    az, el = parse_view(view) if isinstance(view, str) else (float(view[0]), float(view[1]))
+    content = _content(scene, frames, meshes)
+    return content, camera_rotation(az, el, scene.up_axis), _caption(scene, view, az, el)
+
+
+def _check_length(axes_length: float | None) -> None:
+    if axes_length is not None and not (math.isfinite(axes_length) and axes_length > 0):
+        raise XformtreeError(f"axes length {axes_length!r}: expected a finite number > 0")
+
+
+def plot_scene(
+    scene: Scene,
+    output: str | os.PathLike[str],
+    *,
+    time: float | None = None,
+    view: str | tuple[float, float] = "iso",
+    meshes: str = "wire",
+    frames: Sequence[str] | None = None,
+    axes_length: float | None = None,
+    size: tuple[int, int] = (800, 600),
+    labels: bool = True,
+) -> PlotResult:
+    """Draw ``scene`` at ``time`` into ``output`` (.png or .svg, written atomically).
+
+    ``view``: a name of :data:`VIEWS`, ``"AZ,EL"`` or (azimuth, elevation) in degrees;
+    ``meshes``: wire, solid or none; ``frames``: path globs of the frames to draw (default
+    all); ``axes_length`` in scene units (default :func:`auto_axes_length`); ``size`` (W, H)
+    in pixels. A shown frame's mesh file that does not exist is an error unless
+    ``meshes="none"``.
+    """
+    out, ext = _check_output(output, FORMATS)
+    _check_length(axes_length)
+    content, rot, caption = _prepare(scene, view, meshes, frames, size)
+    geom = _geometry(content, time)
+    length = axes_length if axes_length is not None else _axes_length([geom], content)
+    camera = _fit([geom], length, rot, size)
+    fig, ax = _new_figure(camera.size)
+    _draw(ax, camera, content, geom, length=length, meshes=meshes, labels=labels,
+          caption=caption.format(time=_time_text(time)))  # fmt: skip
+    from ..io import atomic
+
+    metadata = {"Date": None} if ext == "svg" else {"Software": None}
+    with atomic.atomic_path(out, atomic.WriteOptions(fsync=False)) as tmp:
+        fig.savefig(tmp, format=ext, dpi=_DPI, facecolor="white", metadata=metadata)
+    return PlotResult(out, camera, length, content.shown, [time])
+
+
+def animate_scene(
+    scene: Scene,
+    output: str | os.PathLike[str],
+    *,
+    times: ArrayLike | None = None,
+    fps: float = 10.0,
+    view: str | tuple[float, float] = "iso",
+    meshes: str = "wire",
+    frames: Sequence[str] | None = None,
+    axes_length: float | None = None,
+    size: tuple[int, int] = (800, 600),
+    labels: bool = True,
+) -> PlotResult:
+    """Write an animated GIF of ``scene`` at each of ``times`` (default: 48 times evenly
+    over the scene's keyframes), ``fps`` pictures per second, one camera for all of them.
+    Needs Pillow (matplotlib's PillowWriter). Other arguments as :func:`plot_scene`."""
+    out, _ = _check_output(output, ("gif",))
+    _check_length(axes_length)
+    if not (math.isfinite(fps) and 0 < fps <= 100):
+        raise XformtreeError(f"fps {fps!r}: expected a number in (0, 100]")
+    if times is None:
+        rng = scene.time_range
+        if rng is None:
+            raise XformtreeError(
+                "the scene has no keyframes: give the times to draw (--times A:B:STEP)",
+                file=scene.source,
+            )
+        ts = np.linspace(rng[0], rng[1], 48) if rng[1] > rng[0] else np.array([rng[0]])
+    else:
+        ts = np.asarray(times, dtype=np.float64).reshape(-1)
+    if len(ts) == 0 or not np.isfinite(ts).all():
+        raise XformtreeError("expected at least one finite time to draw")
+    if len(ts) > _MAX_ANIMATION_FRAMES:
+        raise XformtreeError(f"{len(ts)} pictures; at most {_MAX_ANIMATION_FRAMES}")
+    _import_matplotlib()
+    try:
+        import PIL  # noqa: F401
+    except ImportError:
+        raise XformtreeError(
+            "animated GIFs need Pillow (matplotlib's PillowWriter): pip install pillow"
+        ) from None
+    content, rot, caption = _prepare(scene, view, meshes, frames, size)
+    tlist = [float(t) for t in ts.tolist()]
+    frames_geom = [_geometry(content, t, with_meshes=False) for t in tlist]
+    length = axes_length if axes_length is not None else _axes_length(frames_geom, content)
+    camera = _fit(frames_geom, length, rot, size)
+    del frames_geom
+    fig, ax = _new_figure(camera.size)
+    from matplotlib.animation import PillowWriter
+
+    from ..io import atomic
+
+    writer = PillowWriter(fps=fps)
+    with atomic.atomic_path(out, atomic.WriteOptions(fsync=False)) as tmp:
+        with writer.saving(fig, str(tmp), dpi=_DPI):
+            for t in tlist:
+                _draw(ax, camera, content, _geometry(content, t), length=length, meshes=meshes,
+                      labels=labels, caption=caption.format(time=_time_text(t)))  # fmt: skip
+                writer.grab_frame(facecolor="white")
+    return PlotResult(out, camera, length, content.shown, list(tlist))

@@ -1,0 +1,400 @@
+"""Validation of a scene file: what ``xft check`` reports.
+
+Errors are what leaves a matrix undefined or a reference dangling: a file that does not
+load (malformed YAML, unknown parent or prototype, cycles, duplicate siblings, non-finite
+or singular ``matrix`` ops — reported as one error at the loader's location), a missing
+mesh file, a non-finite local or world matrix, ``invert: true`` on a singular op.
+Warnings are legal but suspicious: a ``matrix`` op whose 3x3 part is not orthonormal
+(scale or shear in it), shear, a mirror (det < 0), negative or zero scale, rotate / euler
+inputs within ``GIMBAL_DEG`` of a gimbal lock (Tait-Bryan middle angle at ±90°, proper
+Euler at 0° or 180°), a non-unit quaternion or axis as authored.
+
+USD stages (``form == "usd"`` frames, :class:`xformtree.io.usd.read.UsdOp` ops) get the same
+op checks on the values at the checked time, and also: errors for what USD only warns about
+and composes around (a missing sublayer, reference or payload, an xformOpOrder entry with no
+attribute, any other USD warning); warnings for ``!resetXformStack!`` not first (USD ignores
+the ops before it), an ``!invert!`` op without its forward op (or a pivot translate without
+its ``!invert!`` partner), time-sampled ``transform`` ops (USD interpolates them entry by
+entry, which shears between rotating samples), ops with only time samples (they contribute
+nothing at the default time), non-unit ``orient`` quaternions (USD reads the angle from w
+alone), and a stage without upAxis or metersPerUnit.
+
+Angles are degrees (as in YAML). Findings carry the op's authored location when known,
+else the frame's (for USD: the stage file and the prim path).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..errors import XformtreeError, location_text
+
+if TYPE_CHECKING:
+    from ..transform.ops import Op
+    from .model import Scene
+
+__all__ = ["GIMBAL_DEG", "ORTHONORMAL_TOL", "CheckFinding", "check_scene", "check_loaded"]
+
+#: How close (degrees) the middle angle of a rotate / euler input may come to its singular
+#: value before ``check`` warns about gimbal lock.
+GIMBAL_DEG = 0.1
+#: max |AᵀA − I| above which a ``matrix`` op's 3x3 part counts as not orthonormal.
+ORTHONORMAL_TOL = 1e-6
+_SHEAR_TOL = 1e-9
+
+#: Scene.findings codes that are errors for ``check`` (the others are warnings).
+ERROR_CODES = frozenset(
+    {
+        "missing-mesh",
+        "missing-file",
+        "missing-sublayer",
+        "missing-reference",
+        "missing-payload",
+        "missing-op-attribute",
+        "usd-warning",
+    }
+)
+
+
+@dataclass(frozen=True)
+class CheckFinding:
+    """One finding: ``severity`` "error" or "warning", a short ``code``, a message, and
+    where (the frame path and the authored file:line:col, as far as known)."""
+
+    severity: str
+    code: str
+    message: str
+    frame: str | None = None
+    file: str | None = None
+    line: int | None = None
+    col: int | None = None
+
+    def location(self) -> str:
+        """``FILE:LINE:COL`` (or as much as is known; the frame path without a file)."""
+        return location_text(self.file, self.line, self.col, self.frame or "")
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "severity": self.severity,
+            "code": self.code,
+            "message": self.message,
+            "frame": self.frame,
+            "location": self.location() or None,
+            "file": self.file,
+            "line": self.line,
+            "col": self.col,
+        }
+
+
+def check_scene(path: str | os.PathLike[str], time: float | None = None) -> list[CheckFinding]:
+    """Load ``path`` and validate it; a load failure is one error at its location."""
+    from .. import load
+
+    try:
+        scene = load(path)
+    except XformtreeError as e:
+        return [
+            CheckFinding(
+                "error",
+                "load",
+                e.message,
+                frame=e.prim,
+                file=e.file or str(path),
+                line=e.line,
+                col=e.col,
+            )
+        ]
+    except OSError as e:
+        where = e.filename if getattr(e, "filename", None) else str(path)
+        return [CheckFinding("error", "load", e.strerror or str(e), file=str(where))]
+    return check_loaded(scene, time)
+
+
+def check_loaded(scene: Scene, time: float | None = None) -> list[CheckFinding]:
+    """Validate a loaded scene (see the module docstring); findings sorted by location."""
+    found: list[CheckFinding] = []
+    for f in scene.findings:
+        severity = "error" if f.code in ERROR_CODES else "warning"
+        found.append(CheckFinding(severity, f.code, f.message, f.frame, f.file, f.line, f.col))
+    for frame in scene.frames:
+        usd = frame.form == "usd"
+        loc = (scene.source, None, None) if usd else _loc(frame.source)
+        ops_at = getattr(frame, "ops_at", None)
+        ops = ops_at(time) if ops_at is not None else frame.ops
+        for op in _walk(ops):
+            if not getattr(op, "contributes", True):
+                continue  # a USD entry that adds nothing (reset, missing, no value)
+            where = _loc(op.source) if op.source else loc
+            for severity, code, message in _check_op(op):
+                found.append(CheckFinding(severity, code, message, frame.path, *where))
+        if usd:
+            for severity, code, message in _check_usd_frame(frame):
+                found.append(CheckFinding(severity, code, message, frame.path, *loc))
+        if frame.track is not None and frame.track.scale is not None:
+            for severity, code, message in _check_scale(np.asarray(frame.track.scale), "keyed "):
+                found.append(CheckFinding(severity, code, message, frame.path, *loc))
+    found += _check_matrices(scene, time)
+    return _dedupe(found)
+
+
+def _loc(source: tuple[str, int, int] | None) -> tuple[str | None, int | None, int | None]:
+    return (source[0], source[1], source[2]) if source else (None, None, None)
+
+
+def _walk(ops: Any) -> Iterator[Op]:
+    """Every op, nested ``about`` ops included (iteratively)."""
+    stack = list(reversed(list(ops)))
+    while stack:
+        op = stack.pop()
+        yield op
+        stack.extend(reversed(list(op.ops)))
+
+
+def _near(angle_deg: float, singular_deg: float) -> float:
+    """Distance (degrees) from ``angle_deg`` to the nearest singular_deg + k·180°."""
+    d = (angle_deg - singular_deg) % 180.0
+    return min(d, 180.0 - d)
+
+
+def _gimbal(middle: float, proper: bool, what: str) -> list[tuple[str, str, str]]:
+    singular = 0.0 if proper else 90.0
+    if _near(middle, singular) > GIMBAL_DEG:
+        return []
+    at = "0° or 180°" if proper else "±90°"
+    return [
+        (
+            "warning",
+            "gimbal-lock",
+            f"{what}: middle angle {middle:g}° is within {GIMBAL_DEG:g}° of {at} (gimbal "
+            "lock: the first and third axes nearly coincide, so small changes of the "
+            "rotation need large changes of the angles)",
+        )
+    ]
+
+
+def _check_scale(s: np.ndarray, what: str = "") -> list[tuple[str, str, str]]:
+    """Zero / negative components of a scale (one (3,) value or (K, 3) keys)."""
+    s = np.atleast_2d(np.asarray(s, dtype=np.float64))
+    out = []
+    if (s == 0).any():
+        out.append(
+            (
+                "warning",
+                "singular",
+                f"{what}scale has a zero component: the "
+                "transform is singular (no inverse; coordinates cannot be expressed in "
+                "this frame or below it)",
+            )
+        )
+    neg = (s < 0).sum(axis=-1)
+    if (neg > 0).any():
+        mirror = bool((neg % 2 == 1).any())
+        note = " (a mirror: det < 0)" if mirror else " (an even count: a 180° rotation)"
+        code = "mirror" if mirror else "negative-scale"
+        out.append(("warning", code, f"negative {what}scale{note}"))
+    return out
+
+
+def _check_op(op: Op) -> list[tuple[str, str, str]]:
+    from ..rotation.euler import parse_seq
+    from ..rotation.matrix import orthonormal_error
+    from ..transform.affine import decompose
+
+    out: list[tuple[str, str, str]] = []
+    label = op.label()
+    try:
+        m = np.asarray(op.matrix(), dtype=np.float64)
+    except XformtreeError as e:
+        what = "inverse is undefined" if op.invert else "matrix is undefined"
+        return [("error", "singular" if op.invert else "undefined", f"{label}: {what}: {e}")]
+    if not np.isfinite(m).all():
+        return [("error", "non-finite", f"{label}: its matrix is not finite")]
+    kind = op.kind
+    if kind.startswith("rotate_") and len(kind) == len("rotate_xyz"):
+        order = kind[-3:]
+        angles = np.asarray(op.value, dtype=np.float64)  # about X, Y, Z
+        out += _gimbal(float(angles["xyz".index(order[1])]), False, label)
+    elif kind == "euler":
+        seq = parse_seq(str(op.value["seq"]))
+        angles = np.asarray(op.value["angles"], dtype=np.float64)
+        out += _gimbal(float(angles[1]), seq.proper, label)
+    elif kind == "scale":
+        out += [(sev, code, f"{label}: {msg}") for sev, code, msg in _check_scale(op.value)]
+    elif kind == "shear":
+        coeffs = {k: float(v) for k, v in dict(op.value).items() if float(v) != 0.0}
+        if coeffs:
+            msg = f"{label}: a shear (the axes stop being perpendicular)"
+            out.append(("warning", "shear", msg))
+    elif kind == "matrix":
+        lin = m[:3, :3]
+        det = float(np.linalg.det(lin))
+        if orthonormal_error(lin) > ORTHONORMAL_TOL:
+            d = decompose(m)
+            parts = [f"scale ({', '.join(f'{abs(x):.6g}' for x in d.scale)})"]
+            if np.abs(d.shear).max() > _SHEAR_TOL:
+                parts.append(f"shear xy, xz, yz ({', '.join(f'{x:.6g}' for x in d.shear)})")
+            out.append(
+                (
+                    "warning",
+                    "non-orthonormal",
+                    f"{label}: its 3x3 part is not orthonormal (it carries {' and '.join(parts)})",
+                )
+            )
+        if det < 0:
+            out.append(("warning", "mirror", f"{label}: det = {det:.6g} < 0 (a mirror)"))
+    return out
+
+
+#: |‖q‖ − 1| above which an authored ``orient`` counts as non-unit, by precision (half
+#: has 11 significant bits).
+_UNIT_TOL = {"half": 2e-3, "float": 1e-6, "double": 1e-9}
+
+
+def _check_usd_frame(frame: Any) -> list[tuple[str, str, str]]:
+    """USD-specific warnings about one prim's xformOpOrder (at the default time: what is
+    authored, not what one time gives)."""
+    reset, invert = "!resetXformStack!", "!invert!"
+    out: list[tuple[str, str, str]] = []
+    order = list(frame.op_order)
+    if reset in order[1:]:
+        k = max(i for i, t in enumerate(order) if t == reset)
+        out.append(
+            (
+                "warning",
+                "reset-not-first",
+                f"{reset} is entry {k + 1} of xformOpOrder, not the first: USD ignores the "
+                f"{k} entr{'y' if k == 1 else 'ies'} before it",
+            )
+        )
+    ops = [op for op in frame.ops if op.status != "reset"]
+    forward = {op.name for op in ops if not op.invert}
+    inverted = {op.name for op in ops if op.invert}
+    for op in ops:
+        if op.invert and op.name not in forward:
+            out.append(
+                (
+                    "warning",
+                    "unmatched-invert",
+                    f"{op.op_name} has no matching {op.name} in xformOpOrder: it applies the "
+                    "inverse alone, not the closing half of a pivot pair",
+                )
+            )
+        elif (
+            not op.invert
+            and op.op_type == "translate"
+            and op.name.count(":") >= 2
+            and op.name.split(":", 2)[-1].lower().endswith("pivot")
+            and op.name not in inverted
+        ):
+            out.append(
+                (
+                    "warning",
+                    "unmatched-pivot",
+                    f"{op.name} has no {invert}{op.name} partner in xformOpOrder: it acts as a "
+                    "plain translate, not as a pivot",
+                )
+            )
+        if op.status == "missing":
+            continue
+        if op.op_type == "transform" and op.time_samples > 1:
+            out.append(
+                (
+                    "warning",
+                    "time-sampled-transform",
+                    f"{op.op_name} is time-sampled ({op.time_samples} samples): USD "
+                    "interpolates matrices entry by entry, which shears and scales between "
+                    "samples that rotate (time-sample translate/rotate/scale ops instead)",
+                )
+            )
+        if op.time_samples and not op.has_default:
+            out.append(
+                (
+                    "warning",
+                    "no-default-value",
+                    f"{op.op_name} has only time samples ({op.time_samples}): at the default "
+                    "time it contributes nothing (as USD computes it); --time T evaluates it",
+                )
+            )
+        if op.op_type == "orient" and op.authored is not None:
+            norm = float(np.linalg.norm(np.asarray(op.authored, dtype=np.float64)))
+            if abs(norm - 1.0) > _UNIT_TOL.get(op.precision, 1e-9):
+                out.append(
+                    (
+                        "warning",
+                        "non-unit-quaternion",
+                        f"{op.op_name}: the authored quaternion has length {norm:.6g}: USD "
+                        "takes the angle from w alone (2·acos w) and the axis from x y z, "
+                        "which is not the rotation of the normalized quaternion",
+                    )
+                )
+    return out
+
+
+def _check_matrices(scene: Scene, time: float | None) -> list[CheckFinding]:
+    """Non-finite local or world matrices (overflow down the chain)."""
+    out: list[CheckFinding] = []
+    try:
+        local = np.asarray(scene.local(time))
+        world = np.asarray(scene.world(time))
+    except XformtreeError as e:
+        return [CheckFinding("error", "undefined", e.message, None, e.file, e.line, e.col)]
+    with np.errstate(all="ignore"):
+        bad_local = ~np.isfinite(local).all(axis=(-2, -1))
+        bad_world = ~np.isfinite(world).all(axis=(-2, -1)) & ~bad_local
+    frames = scene.frames
+    for i in np.flatnonzero(bad_local).tolist():
+        out.append(
+            CheckFinding(
+                "error",
+                "non-finite",
+                "local matrix is not finite",
+                frames[i].path,
+                *_loc(frames[i].source),
+            )
+        )
+    first_world = np.flatnonzero(bad_world)
+    if first_world.size:
+        i = int(first_world[0])
+        more = f" (and {first_world.size - 1} frames below)" if first_world.size > 1 else ""
+        out.append(
+            CheckFinding(
+                "error",
+                "non-finite",
+                f"world matrix is not finite (the product of the chain overflows){more}",
+                frames[i].path,
+                *_loc(frames[i].source),
+            )
+        )
+    return out
+
+
+def _dedupe(found: list[CheckFinding]) -> list[CheckFinding]:
+    """One finding per (severity, code, location, message): an op shared by instances of
+    one prototype is reported once, naming the first frame and how many more."""
+    groups: dict[tuple[Any, ...], list[CheckFinding]] = {}
+    for f in found:
+        # Without a line (USD: the stage file only), findings of different frames differ.
+        who = f.frame if f.line is None else None
+        groups.setdefault((f.severity, f.code, f.file, f.line, f.col, f.message, who), []).append(f)
+    out = []
+    for fs in groups.values():
+        f = fs[0]
+        if len(fs) > 1 and f.file is not None:
+            f = CheckFinding(
+                f.severity,
+                f.code,
+                f"{f.message} (and {len(fs) - 1} more frames instancing it)",
+                f.frame,
+                f.file,
+                f.line,
+                f.col,
+            )
+        out.append(f)
+    big = 1 << 62
+    out.sort(key=lambda f: (f.file or "\uffff", f.line or big, f.col or big))
+    return out
