@@ -207,9 +207,43 @@ def conventions(
 # --- scene commands ----------------------------------------------------------------------
 
 
+def _keep_reader_option(ctx: click.Context, param: click.Parameter, value: str | None) -> None:
+    if value is not None:
+        ctx.meta.setdefault("xformtree.reader_options", {})[param.name] = value
+
+
 def scene_argument(f: F) -> F:
-    """``SCENE``: the scene file (YAML; a missing file is a data error, exit 1)."""
+    """``SCENE``: the scene file (a missing file is a data error, exit 1), with the reader
+    options ``--scene`` and ``--animation`` (glTF), kept for :func:`load_scene`."""
+    f = click.option(
+        "--animation",
+        metavar="N|NAME",
+        default=None,
+        expose_value=False,
+        callback=_keep_reader_option,
+        help="glTF: the animation --time samples (index or name; default 0).",
+    )(f)
+    f = click.option(
+        "--scene",
+        "scene_choice",
+        metavar="N|NAME",
+        default=None,
+        expose_value=False,
+        callback=_keep_reader_option,
+        help="glTF: the scene whose nodes are the frames (index or name; default: the "
+        "file's `scene`, else 0).",
+    )(f)
     return click.argument("scene", metavar="SCENE")(f)
+
+
+def reader_options() -> dict[str, Any]:
+    """The reader options given on the command line (``scene``, ``animation``), for
+    ``xformtree.load(path, **reader_options())``."""
+    ctx = click.get_current_context(silent=True)
+    got = dict(ctx.meta.get("xformtree.reader_options", {})) if ctx is not None else {}
+    if "scene_choice" in got:
+        got["scene"] = got.pop("scene_choice")
+    return got
 
 
 def _check_time(ctx: click.Context, param: click.Parameter, value: float | None) -> float | None:
@@ -270,7 +304,7 @@ def load_scene(path: str) -> Any:
 
     from .errors import warn
 
-    scene = load(path)
+    scene = load(path, **reader_options())
     for finding in scene.findings:
         if finding.code in ERROR_CODES:
             where = finding.location()

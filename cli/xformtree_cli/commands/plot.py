@@ -7,7 +7,7 @@ from typing import Any
 
 import click
 
-from ..options import debug_option, scene_argument, time_option
+from ..options import debug_option, reader_options, scene_argument, time_option
 
 __all__ = ["plot"]
 
@@ -152,7 +152,7 @@ def plot(
         raise click.UsageError("--time draws one picture; with --animate give --times A:B:STEP")
     if times is not None and not animate:
         raise click.UsageError("--times needs --animate")
-    sc = load(scene)
+    sc = load(scene, **reader_options())
     if meshes == "none":  # no geometry needed: a missing mesh is only worth a warning
         for finding in sc.findings:
             if finding.code == "missing-mesh":

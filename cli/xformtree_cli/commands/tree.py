@@ -94,6 +94,9 @@ def _json(sc: Any, paths: list[str], depth: np.ndarray, local: Any, world: Any, 
         }
         if wor is not None:
             entry["world"] = wor[i]
+        node = getattr(f, "node", None)  # glTF: the node index (None for an instance)
+        if node is not None:
+            entry["node"] = node if node >= 0 else None
         frames.append(entry)
     return {"convention": convention(False), "time": time, "frames": frames}
 

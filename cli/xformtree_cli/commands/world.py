@@ -258,8 +258,12 @@ def world(
     out = shown(mats, usd_layout)
     if fmt == "json":
         frames = []
+        nodes = getattr(sc, "nodes", None)  # glTF: each frame's node index
         for i, (p, m) in enumerate(zip(paths, matrix_json(out), strict=True)):
             entry: dict[str, Any] = {"path": p, "matrix": m}
+            if nodes is not None:
+                node = int(nodes[sc.index(p)])
+                entry["node"] = node if node >= 0 else None
             if dec is not None:
                 row = jsonable(dec.row(i))
                 entry.update(

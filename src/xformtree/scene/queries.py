@@ -343,6 +343,9 @@ def explain_chain(scene: Scene, path: str, time: float | None = None) -> ChainEx
         elif frame.form == "usd":
             ops, usd_notes = _usd_ops(frame, time)
             notes += usd_notes
+        elif hasattr(frame, "explain_ops"):  # a reader's frame that explains itself (glTF)
+            ops, own_notes = frame.explain_ops(time)
+            notes += own_notes
         steps = _steps(ops)
         product = np.eye(4)
         for s in steps:

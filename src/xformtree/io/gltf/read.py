@@ -1,0 +1,634 @@
+"""glTF 2.0 scenes (.gltf, .glb) as scenes: the nodes of one glTF scene are the frames.
+
+Conventions: column vectors (p' = M·p), (4, 4) matrices with the translation in
+``M[:3, 3]``; glTF is Y-up, metres, time in seconds.
+
+What a file becomes
+- Frames: the nodes reachable from the roots of the file's ``scene`` (scene 0 when absent;
+  ``scene=N`` or a scene name picks another; a file without scenes uses every node
+  without a parent), depth-first, children in ``children`` order.
+- Paths: ``/`` + the ancestors' segments; a segment is the node's name with every
+  character outside ``[A-Za-z0-9_.-]`` replaced by ``_``, ``node_<index>`` without a name;
+  siblings (or roots) that would share a segment get ``_<index>`` appended, each after the
+  first. :attr:`GltfScene.nodes` maps frames to node indices (-1 for an instance frame).
+- Locals: ``matrix`` or T·R·S (:mod:`.nodes`). Without a time the authored values; with
+  one, animation 0 (``animation=N`` or a name picks another) sampled as
+  :mod:`.animation` says, clamped to its keys; ``time_range`` is its key range.
+- EXT_mesh_gpu_instancing: each instance is a frame ``<node path>/instance_<i>`` (its
+  T·R·S from the extension's accessors) holding the node's mesh.
+- Meshes: a frame's ``mesh_source`` is a :class:`~.mesh.GltfMeshSource` (all primitives).
+
+Errors: :mod:`.document` (JSON syntax, GLB structure, buffers, accessors) and
+:mod:`.nodes` (bad values, cycles, two parents), each at its JSON path. Findings: what
+:mod:`.nodes` reports, nodes that no scene uses, animation channels whose target node is
+missing, required extensions this reader does not know.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ...errors import XformtreeError
+from ...scene.model import Finding, Frame, Scene
+from ...transform.ops import Op, trs_matrices
+from .animation import INTERPOLATIONS, PATHS, AnimationSet, Channel
+from .document import GltfDocument, read_document
+from .mesh import GltfMeshSource
+from .nodes import NodeGraph, node_graph, segment_names
+
+__all__ = ["GltfFrame", "GltfScene", "load_gltf_scene"]
+
+Array = NDArray[np.float64]
+
+#: Extensions whose presence changes nothing this reader computes, or that it handles.
+KNOWN_EXTENSIONS = frozenset(
+    {
+        "EXT_mesh_gpu_instancing",
+        "KHR_mesh_quantization",
+        "KHR_materials_unlit",
+        "KHR_texture_transform",
+        "KHR_lights_punctual",
+        "KHR_materials_emissive_strength",
+    }
+)
+
+
+class GltfFrame(Frame):
+    """A frame read from a glTF node (``form="gltf"``) or one EXT_mesh_gpu_instancing
+    instance (``node`` = -1, ``instance`` its index). ``ops`` are the authored values
+    (``matrix``, or translate / orient (w x y z) / scale); :meth:`ops_at` gives the values
+    an animation sets at a time; ``mesh_source`` the node's mesh (None without one)."""
+
+    def __init__(self, scene: GltfScene, index: int, **kw: Any) -> None:
+        self._scene = scene
+        self._index = index
+        self.node = int(scene.nodes[index])
+        self.instance = int(scene._instance_of[index])
+        self.mesh_source: GltfMeshSource | None = scene._mesh_sources.get(index)
+        super().__init__(ops=scene._authored_ops(index), form="gltf", **kw)
+
+    def ops_at(self, time: float | None) -> list[Op]:
+        """The ops with the values of the animation at ``time`` (None: as authored)."""
+        return self.explain_ops(time)[0]
+
+    def explain_ops(self, time: float | None) -> tuple[list[Op], list[str]]:
+        """Ops at ``time`` and notes saying where each value comes from (for explain)."""
+        return self._scene._ops_and_notes(self._index, time)
+
+
+class GltfScene(Scene):
+    """A Scene read from a glTF file (see the module docstring). ``document`` is the
+    :class:`~.document.GltfDocument`; ``nodes`` (N,) the node index of each frame;
+    ``scene_index``, ``animation_index`` / ``animation_name`` what was chosen;
+    ``time_unit`` is "seconds"."""
+
+    document: GltfDocument
+    nodes: NDArray[np.int64]
+    scene_index: int | None
+    animation_index: int | None
+    animation_name: str | None
+    time_unit = "seconds"
+    _graph: NodeGraph
+    _instance_of: NDArray[np.int64]
+    _instance_trs: dict[int, tuple[Array, Array, Array]]
+    _mesh_sources: dict[int, GltfMeshSource]
+    _dynamic_part: _Animated | None
+
+    @property
+    def frames(self) -> list[Frame]:
+        if self._frames is None:
+            parents = self.parents.tolist()
+            self._frames = [
+                GltfFrame(self, i, path=p, name=p.rsplit("/", 1)[-1], parent=parents[i])
+                for i, p in enumerate(self._paths)
+            ]
+        return self._frames
+
+    def _authored_ops(self, i: int) -> list[Op]:
+        node = int(self.nodes[i])
+        g = self._graph
+        if node < 0:
+            t, q, s = self._instance_trs[i]
+            return [Op("translate", tuple(t)), Op("orient", tuple(q)), Op("scale", tuple(s))]
+        if g.has_matrix[node]:
+            return [Op("matrix", tuple(map(tuple, g.local[node].tolist())))]
+        keys = g.authored[node]
+        ops = []
+        if "translation" in keys:
+            ops.append(Op("translate", tuple(g.translation[node].tolist())))
+        if "rotation" in keys:
+            ops.append(Op("orient", tuple(g.rotation[node].tolist())))
+        if "scale" in keys:
+            ops.append(Op("scale", tuple(g.scale[node].tolist())))
+        return ops
+
+    def _ops_and_notes(self, i: int, time: float | None) -> tuple[list[Op], list[str]]:
+        node = int(self.nodes[i])
+        if node < 0:
+            parent_node = int(self.nodes[self.parents[i]])
+            note = (
+                f"EXT_mesh_gpu_instancing instance {self._instance_of[i]} of node "
+                f"{parent_node}: T·R·S from the extension's accessors"
+            )
+            return self._authored_ops(i), [note]
+        g = self._graph
+        label = f"glTF node {node}" + (f" ({g.names[node]!r})" if g.names[node] else "")
+        form = "matrix" if g.has_matrix[node] else "T·R·S"
+        notes = [f"{label}: {form}, as authored"]
+        anim = self._dynamic_part
+        if time is None or anim is None or node not in anim.channels_of:
+            if anim is not None and node in anim.channels_of and time is None:
+                notes.append(f"{anim.title}: not sampled without --time (authored values)")
+            return self._authored_ops(i), notes
+        values, where = anim.node_values(node, time)
+        t, q, s = anim.base(node)
+        t = values.get("translation", t)
+        q = values.get("rotation", q)
+        s = values.get("scale", s)
+        ops = [Op("translate", tuple(t)), Op("orient", tuple(q)), Op("scale", tuple(s))]
+        notes = [f"{label}: T·R·S"]
+        lo, hi = anim.sets.time_range or (time, time)
+        clamp = "" if lo <= time <= hi else f" (--time {time:g} clamped to {lo:g}..{hi:g} s)"
+        for path in ("translation", "rotation", "scale"):
+            if path in where:
+                notes.append(f"{path}: {anim.title}, {where[path]}, at t = {time:g} s{clamp}")
+            elif g.has_matrix[node]:
+                notes.append(f"{path}: from the node's matrix (not animated)")
+            else:
+                notes.append(f"{path}: as authored (not animated)")
+        return ops, notes
+
+
+class _Animated:
+    """The dynamic-local provider of a glTF scene: the frames of the animated nodes and
+    their T·R·S at a time (one sampling pass over all channels, one TRS pass)."""
+
+    def __init__(
+        self,
+        title: str,
+        channels: list[Channel],
+        frame_of_node: dict[int, int],
+        graph: NodeGraph,
+    ) -> None:
+        self.title = title
+        self.sets = AnimationSet(channels)
+        self.channels_of: dict[int, list[int]] = {}
+        for c, ch in enumerate(channels):
+            self.channels_of.setdefault(ch.node, []).append(c)
+        nodes = sorted(self.channels_of)
+        self.nodes = np.asarray(nodes, dtype=np.int64)
+        self.frames = np.asarray([frame_of_node[n] for n in nodes], dtype=np.int64)
+        self.row = {n: r for r, n in enumerate(nodes)}
+        t, q, s = graph.translation[self.nodes], graph.rotation[self.nodes], graph.scale[self.nodes]
+        has_m = graph.has_matrix[self.nodes]
+        if has_m.any():  # an animated node with a matrix: its TRS from the matrix
+            from ...rotation.matrix import quat_from_matrix
+            from ...transform.affine import decompose
+
+            m = graph.local[self.nodes[has_m]]
+            d = decompose(m)
+            t[has_m], s[has_m] = d.translate, d.scale
+            q[has_m] = quat_from_matrix(d.rotation)
+        self._base = (t, q, s)
+        self._cache: tuple[float, list[Array]] | None = None
+
+    def base(self, node: int) -> tuple[Array, Array, Array]:
+        r = self.row[node]
+        return self._base[0][r], self._base[1][r], self._base[2][r]
+
+    def _sample(self, time: float) -> list[Array]:
+        if self._cache is None or self._cache[0] != time:
+            self._cache = (time, self.sets.sample(time))
+        return self._cache[1]
+
+    def node_values(self, node: int, time: float) -> tuple[dict[str, Array], dict[str, str]]:
+        vals = self._sample(time)
+        out: dict[str, Array] = {}
+        where: dict[str, str] = {}
+        for c in self.channels_of[node]:
+            ch = self.sets.channels[c]
+            out[ch.path] = vals[c]
+            where[ch.path] = f"{ch.where} ({ch.interpolation})"
+        return out, where
+
+    def __call__(self, time: float) -> tuple[NDArray[np.int64], Array]:
+        vals = self._sample(time)
+        t, q, s = (a.copy() for a in self._base)
+        for c, ch in enumerate(self.sets.channels):
+            {"translation": t, "rotation": q, "scale": s}[ch.path][self.row[ch.node]] = vals[c]
+        return self.frames, trs_matrices(t, q, s, None)
+
+
+# --------------------------------------------------------------------------------------------
+# choosing the scene and walking it
+
+
+def _pick(doc: GltfDocument, key: str, want: Any, default: Any) -> int | None:
+    """Index into ``doc[key]`` for ``want`` (an index, a numeric string or a name)."""
+    items = doc.items(key)
+    if want is None:
+        if default is None:
+            return 0 if items else None
+        if isinstance(default, bool) or not isinstance(default, int):
+            raise doc.error(key[:-1], f"expected an index, got {default!r}")
+        doc.item(key, default, key[:-1])
+        return default
+    what = key[:-1]
+    if isinstance(want, str) and not want.strip().lstrip("-").isdigit():
+        hits = [i for i, it in enumerate(items) if isinstance(it, dict) and it.get("name") == want]
+        if not hits:
+            names = [it.get("name") for it in items if isinstance(it, dict) and it.get("name")]
+            known = f" (names: {', '.join(map(repr, names))})" if names else ""
+            raise XformtreeError(f"no {what} named {want!r}{known}", file=doc.file)
+        return hits[0]
+    index = int(want)
+    if not 0 <= index < len(items):
+        raise XformtreeError(f"no {what} {index}: the file has {len(items)} {key}", file=doc.file)
+    return index
+
+
+def _roots(doc: GltfDocument, graph: NodeGraph, scene: int | None) -> list[int]:
+    if scene is None:
+        return np.flatnonzero(graph.parent < 0).tolist()  # type: ignore[no-any-return]
+    sc = doc.item("scenes", scene, "scene")
+    roots = sc.get("nodes", [])
+    where = f"scenes[{scene}].nodes"
+    if not isinstance(roots, list):
+        raise doc.error(where, f"expected an array of node indices, got {roots!r}")
+    n = len(graph.parent)
+    out: list[int] = []
+    seen: set[int] = set()
+    for k, r in enumerate(roots):
+        if isinstance(r, bool) or not isinstance(r, int) or not 0 <= r < n:
+            raise doc.error(f"{where}[{k}]", f"expected a node index below {n}, got {r!r}")
+        if graph.parent[r] >= 0:
+            raise doc.error(
+                f"{where}[{k}]", f"node {r} is a child of node {graph.parent[r]}, not a root"
+            )
+        if r in seen:
+            graph.findings.append(
+                Finding(
+                    "node-used-twice",
+                    f"{where}[{k}]: node {r} is listed twice; the second entry is ignored",
+                    file=doc.file,
+                )
+            )
+            continue
+        seen.add(r)
+        out.append(r)
+    return out
+
+
+def _unique(segs: list[str], nodes: list[int]) -> list[str]:
+    """Siblings' segments made unique: each repeat gets ``_<node index>`` appended."""
+    seen: set[str] = set()
+    out = []
+    for s, i in zip(segs, nodes, strict=True):
+        while s in seen:
+            s = f"{s}_{i}"
+        seen.add(s)
+        out.append(s)
+    return out
+
+
+def load_gltf_scene(
+    path: str | os.PathLike[str], *, scene: Any = None, animation: Any = None
+) -> GltfScene:
+    """Read a glTF 2.0 file (.gltf or .glb) as a :class:`GltfScene` (see the module
+    docstring). ``scene`` and ``animation`` pick a scene / animation by index or name."""
+    doc = read_document(path)
+    graph = node_graph(doc)
+    findings = list(graph.findings)
+    for ext in doc.json.get("extensionsRequired", []) or []:
+        if ext not in KNOWN_EXTENSIONS:
+            findings.append(
+                Finding(
+                    "unsupported-extension",
+                    f"extensionsRequired lists {ext!r}, which this reader does not know: "
+                    "its effect (if any) is not applied",
+                    file=doc.file,
+                )
+            )
+    scene_index = _pick(doc, "scenes", scene, doc.json.get("scene"))
+    if scene_index is None and len(graph.parent):
+        findings.append(
+            Finding("no-scene", "the file has no scenes: every root node is used", file=doc.file)
+        )
+    roots = _roots(doc, graph, scene_index)
+    b = _Walk(doc, graph)
+    b.walk(roots)
+    _unused(doc, graph, findings)
+    anim_index = _pick(doc, "animations", animation, None) if doc.items("animations") else None
+    if animation is not None and anim_index is None:
+        raise XformtreeError("the file has no animations", file=doc.file)
+    frame_of_node = {n: f for f, n in enumerate(b.nodes) if n >= 0}
+    dynamic = None
+    title = None
+    if anim_index is not None:
+        channels, more = _channels(doc, anim_index, frame_of_node, len(graph.parent))
+        findings += more
+        anim_json = doc.items("animations")[anim_index]
+        name = anim_json.get("name") if isinstance(anim_json, dict) else None
+        title = f"animation {anim_index}" + (f" ({name!r})" if name else "")
+        if channels:
+            dynamic = _Animated(title, channels, frame_of_node, graph)
+    local = np.asarray(b.locals)
+    out = GltfScene.from_arrays(
+        b.paths,
+        np.asarray(b.parents, dtype=np.int64),
+        local,
+        up_axis="Y",
+        meters_per_unit=1.0,
+        source=doc.file,
+        findings=findings,
+        dynamic=dynamic,
+        time_range=None if dynamic is None else dynamic.sets.time_range,
+    )
+    out.document = doc
+    out.nodes = np.asarray(b.nodes, dtype=np.int64)
+    out.scene_index = scene_index
+    out.animation_index = anim_index
+    out.animation_name = title
+    out._graph = graph
+    out._instance_of = np.asarray(b.instance_of, dtype=np.int64)
+    out._instance_trs = b.instance_trs
+    out._mesh_sources = b.mesh_sources
+    out._dynamic_part = dynamic
+    return out
+
+
+class _Walk:
+    """Depth-first walk of the chosen scene: paths, parents, locals, instance frames."""
+
+    def __init__(self, doc: GltfDocument, graph: NodeGraph) -> None:
+        self.doc, self.graph = doc, graph
+        self.paths: list[str] = []
+        self.parents: list[int] = []
+        self.nodes: list[int] = []
+        self.instance_of: list[int] = []
+        self.locals: Any = []
+        self.instance_trs: dict[int, tuple[Array, Array, Array]] = {}
+        self.mesh_sources: dict[int, GltfMeshSource] = {}
+
+    def walk(self, roots: list[int]) -> None:
+        g = self.graph
+        order: list[int] = []
+        parents: list[int] = []
+        paths: list[str] = []
+        # (node, parent frame, path prefix); siblings are pushed in reverse
+        stack = [(r, -1, "/" + s) for r, s in zip(roots, self._segments(roots), strict=True)]
+        stack.reverse()
+        instanced: list[tuple[int, Any]] = []
+        while stack:
+            node, parent, path = stack.pop()
+            f = len(order)
+            order.append(node)
+            parents.append(parent)
+            paths.append(path)
+            kids = g.children[node]
+            if kids:
+                segs = self._segments(kids)
+                stack.extend(
+                    (c, f, f"{path}/{s}") for c, s in zip(kids[::-1], segs[::-1], strict=True)
+                )
+            ext = self.doc.json["nodes"][node].get("extensions")
+            if ext and "EXT_mesh_gpu_instancing" in ext:
+                instanced.append((f, ext["EXT_mesh_gpu_instancing"]))
+        self.nodes, self.parents, self.paths = order, parents, paths
+        self.instance_of = [-1] * len(order)
+        self.locals = g.local[np.asarray(order, dtype=np.int64)] if order else np.zeros((0, 4, 4))
+        mesh_of = g.meshes
+        inst_frames = {f for f, _ in instanced}
+        for f, node in enumerate(order):
+            m = mesh_of[node]
+            if m is not None and f not in inst_frames:
+                self.mesh_sources[f] = GltfMeshSource(self.doc, m, node)
+        if instanced:
+            self._instances(instanced)
+
+    def _segments(self, nodes: list[int]) -> list[str]:
+        return _unique(segment_names(self.graph.names, nodes), nodes)
+
+    def _instances(self, instanced: list[tuple[int, Any]]) -> None:
+        """Frames for EXT_mesh_gpu_instancing instances, inserted after each node's
+        subtree (depth-first order kept)."""
+        from ...rotation.quaternion import quat_wxyz_from_xyzw
+
+        extra_locals = []
+        # Insert from the last instanced frame backwards so earlier indices stay valid.
+        inserts: list[tuple[int, list[str], tuple[Array, Array, Array]]] = []
+        for f, ext in instanced:
+            node = self.nodes[f]
+            where = f"nodes[{node}].extensions.EXT_mesh_gpu_instancing"
+            attrs = ext.get("attributes") if isinstance(ext, dict) else None
+            if not isinstance(attrs, dict):
+                raise self.doc.error(where, "expected an `attributes` object")
+            got = {
+                k: self.doc.accessor(v, f"{where}.attributes.{k}")
+                for k, v in attrs.items()
+                if k in ("TRANSLATION", "ROTATION", "SCALE")
+            }
+            counts = {len(v) for v in got.values()}
+            if len(counts) != 1:
+                raise self.doc.error(where, "TRANSLATION, ROTATION and SCALE need one count")
+            n = counts.pop()
+            t = got.get("TRANSLATION", np.zeros((n, 3)))
+            q = (
+                quat_wxyz_from_xyzw(got["ROTATION"])
+                if "ROTATION" in got
+                else np.tile([1.0, 0, 0, 0], (n, 1))
+            )
+            s = got.get("SCALE", np.ones((n, 3)))
+            norm = np.linalg.norm(q, axis=1)
+            if (norm == 0).any():
+                raise self.doc.error(f"{where}.attributes.ROTATION", "a zero quaternion")
+            q = q / norm[:, None]
+            inserts.append((f, [f"instance_{i}" for i in range(n)], (t, q, s)))
+            extra_locals.append(trs_matrices(t, q, s, None))
+        # Rebuild the frame lists with instance frames after each subtree.
+        by_frame = {
+            f: (names, trs, loc) for (f, names, trs), loc in zip(inserts, extra_locals, strict=True)
+        }
+        old_n = len(self.nodes)
+        end = self._subtree_ends()
+        after: dict[int, list[int]] = {}
+        for f in by_frame:
+            after.setdefault(end[f], []).append(f)
+        new_index = [0] * old_n
+        paths, parents, nodes, inst_of, locs = [], [], [], [], []
+        mesh_sources: dict[int, GltfMeshSource] = {}
+        old_sources = self.mesh_sources
+        for f in range(old_n):
+            new_index[f] = len(paths)
+            p = self.parents[f]
+            paths.append(self.paths[f])
+            parents.append(-1 if p < 0 else new_index[p])
+            nodes.append(self.nodes[f])
+            inst_of.append(-1)
+            locs.append(self.locals[f])
+            if f in old_sources:
+                mesh_sources[new_index[f]] = old_sources[f]
+            for owner in sorted(after.get(f, ()), reverse=True):
+                names, trs, loc = by_frame[owner]
+                taken = {
+                    paths[j].rsplit("/", 1)[-1]
+                    for j in range(len(paths))
+                    if parents[j] == new_index[owner]
+                }
+                mesh = self.graph.meshes[self.nodes[owner]]
+                for i, name in enumerate(names):
+                    seg = name
+                    while seg in taken:
+                        seg += "_instance"
+                    j = len(paths)
+                    paths.append(f"{self.paths[owner]}/{seg}")
+                    parents.append(new_index[owner])
+                    nodes.append(-1)
+                    inst_of.append(i)
+                    locs.append(loc[i])
+                    self.instance_trs[j] = (trs[0][i], trs[1][i], trs[2][i])
+                    if mesh is not None:
+                        mesh_sources[j] = GltfMeshSource(
+                            self.doc, mesh, self.nodes[owner], instance=i
+                        )
+        self.paths, self.parents, self.nodes = paths, parents, nodes
+        self.instance_of = inst_of
+        self.locals = np.asarray(locs)
+        self.mesh_sources = mesh_sources
+
+    def _subtree_ends(self) -> list[int]:
+        """For each frame, the last frame of its subtree (depth-first order)."""
+        n = len(self.parents)
+        end = list(range(n))
+        for f in range(n - 1, -1, -1):
+            p = self.parents[f]
+            if p >= 0 and end[f] > end[p]:
+                end[p] = end[f]
+        return end
+
+
+def _unused(doc: GltfDocument, graph: NodeGraph, findings: list[Finding]) -> None:
+    """Nodes that no scene reaches (a warning listing them)."""
+    n = len(graph.parent)
+    scenes = doc.items("scenes")
+    if not n or not scenes:
+        return
+    used_root = np.zeros(n, dtype=bool)
+    for sc in scenes:
+        for r in sc.get("nodes", []) if isinstance(sc, dict) else []:
+            if isinstance(r, int) and 0 <= r < n:
+                used_root[r] = True
+    top = np.arange(n)
+    p = graph.parent
+    for _ in range(int(np.ceil(np.log2(n + 1))) + 1):
+        top = np.where(p[top] >= 0, p[top], top)
+    unused = np.flatnonzero(~used_root[top]).tolist()
+    if unused:
+        shown = ", ".join(map(str, unused[:10])) + (" …" if len(unused) > 10 else "")
+        findings.append(
+            Finding(
+                "unused-node",
+                f"{len(unused)} node(s) are in no scene: {shown}",
+                file=doc.file,
+            )
+        )
+
+
+def _channels(
+    doc: GltfDocument, a: int, frame_of_node: dict[int, int], n_nodes: int
+) -> tuple[list[Channel], list[Finding]]:
+    """The node channels of animation ``a`` whose node is a frame of the chosen scene."""
+    anim = doc.item("animations", a, "animation")
+    here = f"animations[{a}]"
+    samplers = anim.get("samplers", [])
+    chans = anim.get("channels", [])
+    if not isinstance(samplers, list) or not isinstance(chans, list):
+        raise doc.error(here, "expected `samplers` and `channels` arrays")
+    findings: list[Finding] = []
+    out: list[Channel] = []
+    cache: dict[int, tuple[str, Array, Array]] = {}
+    for c, ch in enumerate(chans):
+        where = f"{here}.channels[{c}]"
+        if not isinstance(ch, dict) or not isinstance(ch.get("target"), dict):
+            raise doc.error(where, "expected an object with a `target`")
+        target = ch["target"]
+        path = target.get("path")
+        if path == "weights":
+            continue
+        if path not in PATHS:
+            if path == "pointer" or isinstance(path, str):
+                findings.append(
+                    Finding(
+                        "unsupported-channel",
+                        f"{where}: target path {path!r} is not read",
+                        file=doc.file,
+                    )
+                )
+                continue
+            raise doc.error(
+                f"{where}.target.path", f"expected translation, rotation or scale, got {path!r}"
+            )
+        node = target.get("node")
+        if node is None:
+            findings.append(
+                Finding("missing-target", f"{where}: no target node (ignored)", file=doc.file)
+            )
+            continue
+        if isinstance(node, bool) or not isinstance(node, int) or not 0 <= node < n_nodes:
+            findings.append(
+                Finding(
+                    "missing-reference",
+                    f"{where}.target.node: no node {node!r} (the file has {n_nodes}); "
+                    "the channel is ignored",
+                    file=doc.file,
+                )
+            )
+            continue
+        s = ch.get("sampler")
+        if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s < len(samplers):
+            raise doc.error(f"{where}.sampler", f"expected a sampler index below {len(samplers)}")
+        if node not in frame_of_node:
+            continue  # a node of another scene
+        if s not in cache:
+            cache[s] = _sampler(doc, f"{here}.samplers[{s}]", samplers[s])
+        interp, times, values = cache[s]
+        width = PATHS[path]
+        n_keys = len(times)
+        per_key = 3 if interp == "CUBICSPLINE" else 1
+        if values.shape != (n_keys * per_key, width):
+            raise doc.error(
+                f"{here}.samplers[{s}].output",
+                f"expected {n_keys * per_key} values of {width} components for {path} "
+                f"({n_keys} keys, {interp}), got {values.shape[0]} of {values.shape[1]}",
+            )
+        vals = values.reshape(n_keys, 3, width) if per_key == 3 else values
+        if path == "rotation":
+            norms = np.linalg.norm(vals if per_key == 1 else vals[:, 1], axis=-1)
+            if (norms == 0).any():
+                raise doc.error(f"{here}.samplers[{s}].output", "a zero rotation quaternion")
+        out.append(Channel(node, path, interp, times, vals, where))
+    return out, findings
+
+
+def _sampler(doc: GltfDocument, where: str, sampler: Any) -> tuple[str, Array, Array]:
+    if not isinstance(sampler, dict):
+        raise doc.error(where, "expected an object")
+    interp = sampler.get("interpolation", "LINEAR")
+    if interp not in INTERPOLATIONS:
+        raise doc.error(
+            f"{where}.interpolation", f"expected LINEAR, STEP or CUBICSPLINE, got {interp!r}"
+        )
+    times = doc.accessor(sampler.get("input"), f"{where}.input")
+    if times.shape[1] != 1 or len(times) == 0:
+        raise doc.error(f"{where}.input", "expected a non-empty SCALAR accessor of times")
+    times = times[:, 0]
+    if not np.isfinite(times).all() or (np.diff(times) <= 0).any():
+        raise doc.error(f"{where}.input", "key times must be finite and strictly increasing")
+    values = doc.accessor(sampler.get("output"), f"{where}.output")
+    if not np.isfinite(values).all():
+        raise doc.error(f"{where}.output", "values must be finite")
+    return interp, times, values
