@@ -234,10 +234,15 @@ def _check_op(op: Op) -> list[tuple[str, str, str]]:
         lin = m[:3, :3]
         det = float(np.linalg.det(lin))
         if orthonormal_error(lin) > ORTHONORMAL_TOL:
-            d = decompose(m)
-            parts = [f"scale ({', '.join(f'{abs(x):.6g}' for x in d.scale)})"]
-            if np.abs(d.shear).max() > _SHEAR_TOL:
-                parts.append(f"shear xy, xz, yz ({', '.join(f'{x:.6g}' for x in d.shear)})")
+            try:
+                d = decompose(m)
+            except XformtreeError:  # a singular matrix (glTF allows one): no decomposition
+                d = None
+                parts = ["a singular linear part"]
+            if d is not None:
+                parts = [f"scale ({', '.join(f'{abs(x):.6g}' for x in d.scale)})"]
+                if np.abs(d.shear).max() > _SHEAR_TOL:
+                    parts.append(f"shear xy, xz, yz ({', '.join(f'{x:.6g}' for x in d.shear)})")
             out.append(
                 (
                     "warning",

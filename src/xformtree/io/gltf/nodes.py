@@ -70,8 +70,10 @@ def _stack(doc: GltfDocument, key: str, rows: list[int], vals: list[Any], n: int
     """(len(rows), n) float64 of the ``key`` values of nodes ``rows``; one numpy call on the
     common (valid) path, a per-node check to name the bad one otherwise."""
     try:
-        arr = np.array(vals, dtype=np.float64)
-        ok = arr.shape == (len(rows), n) and bool(np.isfinite(arr).all())
+        arr = np.array(vals)
+        ok = (
+            arr.dtype.kind in "iuf" and arr.shape == (len(rows), n) and bool(np.isfinite(arr).all())
+        )
     except (TypeError, ValueError):
         ok = False
     if ok and all(type(v) is list for v in vals):

@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from ...errors import XformtreeError
 from ...scene.model import Finding, Frame, Scene
 from ...transform.ops import Op, trs_matrices
-from .animation import INTERPOLATIONS, PATHS, AnimationSet, Channel
+from .animation import AnimationSet, Channel, read_channels
 from .document import GltfDocument, read_document
 from .mesh import GltfMeshSource
 from .nodes import NodeGraph, node_graph, segment_names
@@ -302,6 +302,8 @@ def load_gltf_scene(
     docstring). ``scene`` and ``animation`` pick a scene / animation by index or name."""
     doc = read_document(path)
     graph = node_graph(doc)
+    scene_index = _pick(doc, "scenes", scene, doc.json.get("scene"))
+    roots = _roots(doc, graph, scene_index)  # may add findings to graph.findings
     findings = list(graph.findings)
     for ext in doc.json.get("extensionsRequired", []) or []:
         if ext not in KNOWN_EXTENSIONS:
@@ -313,12 +315,10 @@ def load_gltf_scene(
                     file=doc.file,
                 )
             )
-    scene_index = _pick(doc, "scenes", scene, doc.json.get("scene"))
     if scene_index is None and len(graph.parent):
         findings.append(
             Finding("no-scene", "the file has no scenes: every root node is used", file=doc.file)
         )
-    roots = _roots(doc, graph, scene_index)
     b = _Walk(doc, graph)
     b.walk(roots)
     _unused(doc, graph, findings)
@@ -329,7 +329,7 @@ def load_gltf_scene(
     dynamic = None
     title = None
     if anim_index is not None:
-        channels, more = _channels(doc, anim_index, frame_of_node, len(graph.parent))
+        channels, more = read_channels(doc, anim_index, frame_of_node, len(graph.parent))
         findings += more
         anim_json = doc.items("animations")[anim_index]
         name = anim_json.get("name") if isinstance(anim_json, dict) else None
@@ -536,99 +536,3 @@ def _unused(doc: GltfDocument, graph: NodeGraph, findings: list[Finding]) -> Non
                 file=doc.file,
             )
         )
-
-
-def _channels(
-    doc: GltfDocument, a: int, frame_of_node: dict[int, int], n_nodes: int
-) -> tuple[list[Channel], list[Finding]]:
-    """The node channels of animation ``a`` whose node is a frame of the chosen scene."""
-    anim = doc.item("animations", a, "animation")
-    here = f"animations[{a}]"
-    samplers = anim.get("samplers", [])
-    chans = anim.get("channels", [])
-    if not isinstance(samplers, list) or not isinstance(chans, list):
-        raise doc.error(here, "expected `samplers` and `channels` arrays")
-    findings: list[Finding] = []
-    out: list[Channel] = []
-    cache: dict[int, tuple[str, Array, Array]] = {}
-    for c, ch in enumerate(chans):
-        where = f"{here}.channels[{c}]"
-        if not isinstance(ch, dict) or not isinstance(ch.get("target"), dict):
-            raise doc.error(where, "expected an object with a `target`")
-        target = ch["target"]
-        path = target.get("path")
-        if path == "weights":
-            continue
-        if path not in PATHS:
-            if path == "pointer" or isinstance(path, str):
-                findings.append(
-                    Finding(
-                        "unsupported-channel",
-                        f"{where}: target path {path!r} is not read",
-                        file=doc.file,
-                    )
-                )
-                continue
-            raise doc.error(
-                f"{where}.target.path", f"expected translation, rotation or scale, got {path!r}"
-            )
-        node = target.get("node")
-        if node is None:
-            findings.append(
-                Finding("missing-target", f"{where}: no target node (ignored)", file=doc.file)
-            )
-            continue
-        if isinstance(node, bool) or not isinstance(node, int) or not 0 <= node < n_nodes:
-            findings.append(
-                Finding(
-                    "missing-reference",
-                    f"{where}.target.node: no node {node!r} (the file has {n_nodes}); "
-                    "the channel is ignored",
-                    file=doc.file,
-                )
-            )
-            continue
-        s = ch.get("sampler")
-        if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s < len(samplers):
-            raise doc.error(f"{where}.sampler", f"expected a sampler index below {len(samplers)}")
-        if node not in frame_of_node:
-            continue  # a node of another scene
-        if s not in cache:
-            cache[s] = _sampler(doc, f"{here}.samplers[{s}]", samplers[s])
-        interp, times, values = cache[s]
-        width = PATHS[path]
-        n_keys = len(times)
-        per_key = 3 if interp == "CUBICSPLINE" else 1
-        if values.shape != (n_keys * per_key, width):
-            raise doc.error(
-                f"{here}.samplers[{s}].output",
-                f"expected {n_keys * per_key} values of {width} components for {path} "
-                f"({n_keys} keys, {interp}), got {values.shape[0]} of {values.shape[1]}",
-            )
-        vals = values.reshape(n_keys, 3, width) if per_key == 3 else values
-        if path == "rotation":
-            norms = np.linalg.norm(vals if per_key == 1 else vals[:, 1], axis=-1)
-            if (norms == 0).any():
-                raise doc.error(f"{here}.samplers[{s}].output", "a zero rotation quaternion")
-        out.append(Channel(node, path, interp, times, vals, where))
-    return out, findings
-
-
-def _sampler(doc: GltfDocument, where: str, sampler: Any) -> tuple[str, Array, Array]:
-    if not isinstance(sampler, dict):
-        raise doc.error(where, "expected an object")
-    interp = sampler.get("interpolation", "LINEAR")
-    if interp not in INTERPOLATIONS:
-        raise doc.error(
-            f"{where}.interpolation", f"expected LINEAR, STEP or CUBICSPLINE, got {interp!r}"
-        )
-    times = doc.accessor(sampler.get("input"), f"{where}.input")
-    if times.shape[1] != 1 or len(times) == 0:
-        raise doc.error(f"{where}.input", "expected a non-empty SCALAR accessor of times")
-    times = times[:, 0]
-    if not np.isfinite(times).all() or (np.diff(times) <= 0).any():
-        raise doc.error(f"{where}.input", "key times must be finite and strictly increasing")
-    values = doc.accessor(sampler.get("output"), f"{where}.output")
-    if not np.isfinite(values).all():
-        raise doc.error(f"{where}.output", "values must be finite")
-    return interp, times, values
