@@ -26,7 +26,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 ALL_DOCS = sorted((ROOT / "docs").glob("*.md"))
 #: Developer pages whose code blocks are interface sketches, not runnable examples.
-SKETCHES = {"architecture.md", "contract.md", "contract-scene.md"}
+SKETCHES = {"architecture.md"}
 DOCS = [d for d in ALL_DOCS if d.name not in SKETCHES]
 BIN = str(Path(sys.executable).parent)
 
