@@ -19,6 +19,8 @@ kept with ``skip_existing``); a missing mesh file is an error for convert.
 from __future__ import annotations
 
 import os
+import shutil
+import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +28,7 @@ from typing import Any
 
 from ..errors import XformtreeError
 from ..io import atomic
+from ..io.gltf.write import GLTF_EXTENSIONS
 from ..io.usd.write import USD_EXTENSIONS, PrototypeInfo
 from ..io.yaml.write import YAML_EXTENSIONS
 from ..scene.model import Scene, refuse_missing_meshes
@@ -33,7 +36,7 @@ from ..scene.model import Scene, refuse_missing_meshes
 __all__ = ["OUTPUT_EXTENSIONS", "ConvertResult", "convert", "output_kind"]
 
 #: Extensions ``convert`` writes.
-OUTPUT_EXTENSIONS = USD_EXTENSIONS + YAML_EXTENSIONS
+OUTPUT_EXTENSIONS = USD_EXTENSIONS + YAML_EXTENSIONS + GLTF_EXTENSIONS
 
 
 @dataclass
@@ -44,7 +47,7 @@ class ConvertResult:
     source: str
     output: str
     status: str
-    kind: str  # "usd" or "yaml"
+    kind: str  # "usd", "yaml" or "gltf"
     frames: int = 0
     prims: int = 0
     meshes: int = 0
@@ -56,8 +59,10 @@ class ConvertResult:
 
 
 def output_kind(out: str | os.PathLike[str]) -> str:
-    """ "usd" or "yaml" by OUT's extension; XformtreeError for any other."""
+    """ "usd", "yaml" or "gltf" by OUT's extension; XformtreeError for any other."""
     ext = Path(out).suffix.lower()
+    if ext in GLTF_EXTENSIONS:
+        return "gltf"
     if ext in USD_EXTENSIONS:
         return "usd"
     if ext in YAML_EXTENSIONS:
@@ -157,7 +162,7 @@ def convert(
     from .. import load
 
     ext = src.suffix.lower()
-    if kind == "usd" and ext not in YAML_EXTENSIONS:
+    if kind == "usd" and ext in USD_EXTENSIONS + (".usdz",):
         raise XformtreeError(
             "SCENE is already USD: to change between .usda and .usdc use usdcat (it keeps "
             "every opinion); convert writes USD from YAML, and YAML from USD",
@@ -172,10 +177,26 @@ def convert(
     atomic.check_writable_folder(out.parent if str(out.parent) else Path("."))
     opts = atomic.WriteOptions(overwrite=overwrite, fsync=fsync)
     comment = f"Converted by xformtree from {src.name}"
-    if kind == "usd":
+    prepare = getattr(scene, "prepare_conversion", None)  # glTF: tracks and mesh files
+    scratch = None
+    if prepare is not None and kind != "gltf":  # USD embeds the meshes: files only for now
+        scratch = Path(tempfile.mkdtemp(prefix=".xft-", dir=out.parent)) if kind == "usd" else None
+        folder = scratch or out.parent / f"{out.stem}_meshes"
+        fmt, tcps = ("usdc", 1.0) if kind == "yaml" else ("glb", 24.0)  # USD's default
+        result.warnings.extend(prepare(folder, time, fmt, tcps))
+    if kind == "gltf":
+        from ..io.gltf.write import write_gltf
+
+        s: Any = write_gltf(scene, out, time=time, opts=opts)
+        result.animated_frames = s.animated_frames
+    elif kind == "usd":
         from ..io.usd.write import write_usd
 
-        s: Any = write_usd(scene, out, time=time, prototypes=protos, opts=opts, comment=comment)
+        try:
+            s = write_usd(scene, out, time=time, prototypes=protos, opts=opts, comment=comment)
+        finally:
+            if scratch is not None:
+                shutil.rmtree(scratch, ignore_errors=True)
         result.prims, result.instances = s.prims, s.instances
         result.animated_frames = s.animated_frames
     else:

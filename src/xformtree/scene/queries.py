@@ -337,15 +337,15 @@ def explain_chain(scene: Scene, path: str, time: float | None = None) -> ChainEx
         frame = scene.frames[j]
         notes: list[str] = []
         ops = list(frame.ops)
-        if frame.track is not None:
+        if hasattr(frame, "explain_ops"):  # a reader's frame that explains itself (glTF)
+            ops, own_notes = frame.explain_ops(time)
+            notes += own_notes
+        elif frame.track is not None:
             ops, note = _track_ops(frame, time)
             notes.append(note)
         elif frame.form == "usd":
             ops, usd_notes = _usd_ops(frame, time)
             notes += usd_notes
-        elif hasattr(frame, "explain_ops"):  # a reader's frame that explains itself (glTF)
-            ops, own_notes = frame.explain_ops(time)
-            notes += own_notes
         steps = _steps(ops)
         product = np.eye(4)
         for s in steps:

@@ -27,6 +27,7 @@ missing, required extensions this reader does not know.
 from __future__ import annotations
 
 import os
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -61,7 +62,9 @@ class GltfFrame(Frame):
     """A frame read from a glTF node (``form="gltf"``) or one EXT_mesh_gpu_instancing
     instance (``node`` = -1, ``instance`` its index). ``ops`` are the authored values
     (``matrix``, or translate / orient (w x y z) / scale); :meth:`ops_at` gives the values
-    an animation sets at a time; ``mesh_source`` the node's mesh (None without one)."""
+    an animation sets at a time; ``mesh_source`` the node's mesh (None without one);
+    ``track`` the node's animation as keyframes when all its channels are LINEAR (for the
+    YAML and USD writers; the scene samples the animation itself)."""
 
     def __init__(self, scene: GltfScene, index: int, **kw: Any) -> None:
         self._scene = scene
@@ -70,6 +73,10 @@ class GltfFrame(Frame):
         self.instance = int(scene._instance_of[index])
         self.mesh_source: GltfMeshSource | None = scene._mesh_sources.get(index)
         super().__init__(ops=scene._authored_ops(index), form="gltf", **kw)
+        if scene._dynamic_part is not None:
+            from .export import track_of
+
+            self.track = track_of(scene, index)
 
     def ops_at(self, time: float | None) -> list[Op]:
         """The ops with the values of the animation at ``time`` (None: as authored)."""
@@ -107,6 +114,22 @@ class GltfScene(Scene):
                 for i, p in enumerate(self._paths)
             ]
         return self._frames
+
+    def prepare_conversion(
+        self,
+        mesh_folder: str | os.PathLike[str] | None,
+        time: float | None,
+        fmt: str = "glb",
+        time_codes_per_second: float = 1.0,
+    ) -> list[str]:
+        """Before a YAML or USD writer: refuse animation they cannot hold (STEP,
+        CUBICSPLINE) unless ``time`` is given, key times in the target's time codes, the
+        meshes exported to ``mesh_folder`` as ``fmt`` files (``frame.mesh`` then names
+        them). Returns warnings."""
+        from .export import prepare_conversion
+
+        folder = None if mesh_folder is None else Path(mesh_folder)
+        return prepare_conversion(self, folder, time, fmt, time_codes_per_second)
 
     def _authored_ops(self, i: int) -> list[Op]:
         node = int(self.nodes[i])
@@ -522,10 +545,9 @@ def _unused(doc: GltfDocument, graph: NodeGraph, findings: list[Finding]) -> Non
         for r in sc.get("nodes", []) if isinstance(sc, dict) else []:
             if isinstance(r, int) and 0 <= r < n:
                 used_root[r] = True
-    top = np.arange(n)
-    p = graph.parent
-    for _ in range(int(np.ceil(np.log2(n + 1))) + 1):
-        top = np.where(p[top] >= 0, p[top], top)
+    top = np.where(graph.parent >= 0, graph.parent, np.arange(n))  # parent, or itself
+    for _ in range(int(np.ceil(np.log2(n + 1))) + 1):  # pointer doubling: each root
+        top = top[top]
     unused = np.flatnonzero(~used_root[top]).tolist()
     if unused:
         shown = ", ".join(map(str, unused[:10])) + (" …" if len(unused) > 10 else "")
