@@ -70,6 +70,10 @@ def prepare_conversion(
             if f.track is not None:
                 f.track.times = np.asarray(f.track.times) * time_codes_per_second
     anim = scene._dynamic_part
+    if anim is not None and time is not None:  # one time: every node's ops at that time
+        for f in scene.frames:
+            if f.track is not None or (f.node >= 0 and f.node in anim.channels_of):
+                f.ops, f.track = f.ops_at(time), None
     if anim is not None and time is None:
         other = sorted(
             {f"{ch.where} ({ch.interpolation})" for ch in anim.sets.channels}
