@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
+from itertools import chain
 from typing import Any
 
 import numpy as np
@@ -29,6 +30,8 @@ IntArray = NDArray[np.int64]
 
 _BAD_CHARS = re.compile(r"[^A-Za-z0-9_.\-\n]")
 _NUMBER = (int, float)
+_NUMBER_TYPES = frozenset({int, float})
+_KEYS = ("translation", "rotation", "scale", "matrix")
 
 
 @dataclass
@@ -51,6 +54,7 @@ class NodeGraph:
     meshes: list[int | None]
     findings: list[Finding] = field(default_factory=list)
     authored: list[tuple[str, ...]] = field(default_factory=list)
+    instanced: list[int] = field(default_factory=list)  # nodes with EXT_mesh_gpu_instancing
 
 
 def _numbers(doc: GltfDocument, where: str, value: Any, n: int) -> list[float]:
@@ -67,60 +71,88 @@ def _numbers(doc: GltfDocument, where: str, value: Any, n: int) -> list[float]:
 
 
 def _stack(doc: GltfDocument, key: str, rows: list[int], vals: list[Any], n: int) -> Array:
-    """(len(rows), n) float64 of the ``key`` values of nodes ``rows``; one numpy call on the
-    common (valid) path, a per-node check to name the bad one otherwise."""
-    try:
-        arr = np.array(vals)
-        ok = (
-            arr.dtype.kind in "iuf" and arr.shape == (len(rows), n) and bool(np.isfinite(arr).all())
-        )
-    except (TypeError, ValueError):
-        ok = False
-    if ok and all(type(v) is list for v in vals):
-        return arr.reshape(len(rows), n)
+    """(len(rows), n) float64 of the ``key`` values of nodes ``rows``: type and length
+    checks over all values at C speed (map/set), one flat numpy read; a per-node check
+    names the bad one otherwise."""
+    flat = chain.from_iterable(vals)
+    if (
+        set(map(type, vals)) == {list}
+        and set(map(len, vals)) == {n}
+        and set(map(type, chain.from_iterable(vals))) <= _NUMBER_TYPES
+    ):
+        arr = np.fromiter(flat, dtype=np.float64, count=len(vals) * n).reshape(len(vals), n)
+        if np.isfinite(arr).all():
+            return arr
     for i, v in zip(rows, vals, strict=True):
         _numbers(doc, f"nodes[{i}].{key}", v, n)
     return np.array(vals, dtype=np.float64).reshape(len(rows), n)
 
 
 def node_graph(doc: GltfDocument) -> NodeGraph:
-    """Parents and static locals of every node of ``doc`` (see :class:`NodeGraph`)."""
+    """Parents and static locals of every node of ``doc`` (see :class:`NodeGraph`).
+
+    One plain loop collects each property's values; everything else (type checks,
+    children, TRS) runs over all nodes at once."""
     nodes = doc.items("nodes")
     n = len(nodes)
-    parent = np.full(n, -1, dtype=np.int64)
     names: list[str | None] = [None] * n
     children: list[list[int]] = [[]] * n
     meshes: list[int | None] = [None] * n
     findings: list[Finding] = []
-    trs: dict[str, tuple[list[int], list[Any]]] = {
-        k: ([], []) for k in ("translation", "rotation", "scale", "matrix")
-    }
-    authored: list[tuple[str, ...]] = [()] * n
-    keys = ("translation", "rotation", "scale", "matrix")
+    trs: dict[str, tuple[list[int], list[Any]]] = {k: ([], []) for k in _KEYS}
+    t_rows, t_vals = trs["translation"]
+    r_rows, r_vals = trs["rotation"]
+    s_rows, s_vals = trs["scale"]
+    m_rows, m_vals = trs["matrix"]
+    kid_rows: list[int] = []
+    kid_lists: list[Any] = []
+    name_rows: list[int] = []
+    mesh_rows: list[int] = []
+    instanced: list[int] = []
+    if set(map(type, nodes)) - {dict}:
+        i = next(i for i, node in enumerate(nodes) if type(node) is not dict)
+        raise doc.error(f"nodes[{i}]", f"expected an object, got {type(nodes[i]).__name__}")
     for i, node in enumerate(nodes):
-        if type(node) is not dict:
-            raise doc.error(f"nodes[{i}]", f"expected an object, got {type(node).__name__}")
-        name = node.get("name")
-        if name is not None:
-            if not isinstance(name, str):
-                raise doc.error(f"nodes[{i}].name", f"expected a string, got {name!r}")
-            names[i] = name
-        kids = node.get("children")
-        if kids is not None:
-            children[i] = _children(doc, i, kids, parent, findings)
-        mesh = node.get("mesh")
-        if mesh is not None:
-            if isinstance(mesh, bool) or not isinstance(mesh, int):
-                raise doc.error(f"nodes[{i}].mesh", f"expected an index, got {mesh!r}")
-            doc.item("meshes", mesh, f"nodes[{i}].mesh")
-            meshes[i] = mesh
-        got = tuple(k for k in keys if k in node)
-        if got:
-            authored[i] = got
-            for k in got:
-                rows, vals = trs[k]
-                rows.append(i)
-                vals.append(node[k])
+        if "name" in node:
+            name_rows.append(i)
+        if "children" in node:
+            kid_rows.append(i)
+            kid_lists.append(node["children"])
+        if "translation" in node:
+            t_rows.append(i)
+            t_vals.append(node["translation"])
+        if "rotation" in node:
+            r_rows.append(i)
+            r_vals.append(node["rotation"])
+        if "scale" in node:
+            s_rows.append(i)
+            s_vals.append(node["scale"])
+        if "matrix" in node:
+            m_rows.append(i)
+            m_vals.append(node["matrix"])
+        if "mesh" in node:
+            mesh_rows.append(i)
+        if "extensions" in node:
+            instanced.append(i)
+    for i in name_rows:
+        name = nodes[i]["name"]
+        if not isinstance(name, str):
+            raise doc.error(f"nodes[{i}].name", f"expected a string, got {name!r}")
+        names[i] = name
+    n_meshes = len(doc.items("meshes"))
+    for i in mesh_rows:
+        mesh = nodes[i]["mesh"]
+        if type(mesh) is not int or not 0 <= mesh < n_meshes:
+            raise doc.error(f"nodes[{i}].mesh", f"expected an index below {n_meshes}, got {mesh!r}")
+        meshes[i] = mesh
+    parent = _parents(doc, n, kid_rows, kid_lists, children, findings)
+    authored: list[tuple[str, ...]] = [()] * n
+    for k in _KEYS:
+        for i in trs[k][0]:
+            authored[i] = (*authored[i], k)
+    graph_instanced = [
+        i for i in instanced if "EXT_mesh_gpu_instancing" in (nodes[i]["extensions"] or {})
+    ]
     _check_cycles(doc, parent, children)
     t = np.zeros((n, 3))
     q = np.zeros((n, 4))
@@ -188,42 +220,97 @@ def node_graph(doc: GltfDocument) -> NodeGraph:
                     )
                 )
     return NodeGraph(
-        parent, t, q, s, has_matrix, local, names, children, meshes, findings, authored
+        parent,
+        t,
+        q,
+        s,
+        has_matrix,
+        local,
+        names,
+        children,
+        meshes,
+        findings,
+        authored,
+        graph_instanced,
     )
 
 
-def _children(
-    doc: GltfDocument, i: int, kids: Any, parent: IntArray, findings: list[Finding]
-) -> list[int]:
-    where = f"nodes[{i}].children"
-    if not isinstance(kids, list):
-        raise doc.error(where, f"expected an array of node indices, got {kids!r}")
-    n = len(parent)
-    out: list[int] = []
-    for k, c in enumerate(kids):
-        if isinstance(c, bool) or not isinstance(c, int) or not 0 <= c < n:
-            raise doc.error(f"{where}[{k}]", f"expected a node index below {n}, got {c!r}")
-        if c == i:
-            raise doc.error(f"{where}[{k}]", f"node {i} is its own child (a cycle)")
-        p = int(parent[c])
-        if p == i:
-            findings.append(
-                Finding(
-                    "node-used-twice",
-                    f"{where}[{k}]: node {c} is listed twice among the children of node {i}; "
-                    "the second entry is ignored",
-                    file=doc.file,
-                )
+def _parents(
+    doc: GltfDocument,
+    n: int,
+    rows: list[int],
+    lists: list[Any],
+    children: list[list[int]],
+    findings: list[Finding],
+) -> IntArray:
+    """Every node's parent from the ``children`` arrays (-1 for none), checked at once:
+    indices in range, no node its own child, at most one parent (the error at the second
+    parent's entry), a child listed twice by one parent a finding (the repeat ignored)."""
+    parent = np.full(n, -1, dtype=np.int64)
+    if not rows:
+        return parent
+    flat = list(chain.from_iterable(lists)) if set(map(type, lists)) == {list} else None
+    if flat is None or (flat and set(map(type, flat)) != {int}):
+        for i, kids in zip(rows, lists, strict=True):
+            if not isinstance(kids, list):
+                raise doc.error(f"nodes[{i}].children", f"expected an array, got {kids!r}")
+            for k, c in enumerate(kids):
+                if type(c) is not int:
+                    raise doc.error(
+                        f"nodes[{i}].children[{k}]", f"expected a node index, got {c!r}"
+                    )
+    kid = np.asarray(flat, dtype=np.int64)
+    owner = np.repeat(np.asarray(rows, dtype=np.int64), [len(x) for x in lists])
+    bad = (kid < 0) | (kid >= n) | (kid == owner)
+    if bad.any():
+        j = int(np.argmax(bad))
+        i, k = _where(rows, lists, j)
+        what = (
+            f"node {i} is its own child (a cycle)"
+            if kid[j] == i
+            else (f"expected a node index below {n}, got {int(kid[j])}")
+        )
+        raise doc.error(f"nodes[{i}].children[{k}]", what)
+    pairs = np.unique(np.stack([kid, owner]), axis=1, return_index=True)[1] if len(kid) else kid
+    keep = np.zeros(len(kid), dtype=bool)
+    keep[pairs] = True
+    for j in np.flatnonzero(~keep).tolist():  # the same parent lists a child again
+        i, k = _where(rows, lists, j)
+        findings.append(
+            Finding(
+                "node-used-twice",
+                f"nodes[{i}].children[{k}]: node {int(kid[j])} is listed twice among the "
+                f"children of node {i}; the second entry is ignored",
+                file=doc.file,
             )
-            continue
-        if p >= 0:
-            raise doc.error(
-                f"{where}[{k}]",
-                f"node {c} already has parent node {p}: a node has at most one parent",
-            )
-        parent[c] = i
-        out.append(c)
-    return out
+        )
+    kid_k, owner_k = kid[keep], owner[keep]
+    counts = np.bincount(kid_k, minlength=n)
+    if (counts > 1).any():
+        c = int(np.argmax(counts > 1))
+        hits = np.flatnonzero(keep & (kid == c))
+        first, second = int(owner[hits[0]]), hits[1]
+        i, k = _where(rows, lists, int(second))
+        raise doc.error(
+            f"nodes[{i}].children[{k}]",
+            f"node {c} already has parent node {first}: a node has at most one parent",
+        )
+    parent[kid_k] = owner_k
+    if len(kid_k) != len(kid):
+        for r, kids in enumerate(lists):
+            lists[r] = list(dict.fromkeys(kids))
+    for i, kids in zip(rows, lists, strict=True):
+        children[i] = kids
+    return parent
+
+
+def _where(rows: list[int], lists: list[Any], j: int) -> tuple[int, int]:
+    """(node, position in its children) of entry ``j`` of the flattened children."""
+    for i, kids in zip(rows, lists, strict=True):
+        if j < len(kids):
+            return i, j
+        j -= len(kids)
+    raise IndexError(j)
 
 
 def _check_cycles(doc: GltfDocument, parent: IntArray, children: list[list[int]]) -> None:

@@ -360,10 +360,14 @@ def load_gltf_scene(
         if channels:
             dynamic = _Animated(title, channels, frame_of_node, graph)
     local = np.asarray(b.locals)
-    out = GltfScene.from_arrays(
-        b.paths,
+    out = GltfScene.__new__(GltfScene)
+    out._init(  # paths joined from the names on demand, as for a YAML scene
+        None,
         np.asarray(b.parents, dtype=np.int64),
         local,
+        [],
+        [],
+        names=b.names,
         up_axis="Y",
         meters_per_unit=1.0,
         source=doc.file,
@@ -389,7 +393,7 @@ class _Walk:
 
     def __init__(self, doc: GltfDocument, graph: NodeGraph) -> None:
         self.doc, self.graph = doc, graph
-        self.paths: list[str] = []
+        self.names: list[str] = []
         self.parents: list[int] = []
         self.nodes: list[int] = []
         self.instance_of: list[int] = []
@@ -398,43 +402,52 @@ class _Walk:
         self.mesh_sources: dict[int, GltfMeshSource] = {}
 
     def walk(self, roots: list[int]) -> None:
+        """Depth-first order of the frames below ``roots``: node, parent frame and path
+        segment of each (segments of every node in one pass, made unique per sibling
+        group), then the instance frames."""
         g = self.graph
+        seg = segment_names(g.names, range(len(g.names)))
+        for group in [roots, *(k for k in g.children if len(k) > 1)]:
+            names = [seg[c] for c in group]
+            if len(set(names)) != len(names):
+                for c, name in zip(group, _unique(names, group), strict=True):
+                    seg[c] = name
         order: list[int] = []
         parents: list[int] = []
-        paths: list[str] = []
-        # (node, parent frame, path prefix); siblings are pushed in reverse
-        stack = [(r, -1, "/" + s) for r, s in zip(roots, self._segments(roots), strict=True)]
-        stack.reverse()
-        instanced: list[tuple[int, Any]] = []
+        stack = roots[::-1]
+        pstack = [-1] * len(roots)
+        children = g.children
         while stack:
-            node, parent, path = stack.pop()
+            node = stack.pop()
             f = len(order)
             order.append(node)
-            parents.append(parent)
-            paths.append(path)
-            kids = g.children[node]
+            parents.append(pstack.pop())
+            kids = children[node]
             if kids:
-                segs = self._segments(kids)
-                stack.extend(
-                    (c, f, f"{path}/{s}") for c, s in zip(kids[::-1], segs[::-1], strict=True)
-                )
-            ext = self.doc.json["nodes"][node].get("extensions")
-            if ext and "EXT_mesh_gpu_instancing" in ext:
-                instanced.append((f, ext["EXT_mesh_gpu_instancing"]))
-        self.nodes, self.parents, self.paths = order, parents, paths
+                stack.extend(reversed(kids))
+                pstack.extend([f] * len(kids))
+        self.nodes, self.parents = order, parents
+        self.names = [seg[i] for i in order]
         self.instance_of = [-1] * len(order)
         self.locals = g.local[np.asarray(order, dtype=np.int64)] if order else np.zeros((0, 4, 4))
-        mesh_of = g.meshes
+        inst = set(g.instanced)
+        instanced = (
+            [
+                (f, self.doc.json["nodes"][node]["extensions"]["EXT_mesh_gpu_instancing"])
+                for f, node in enumerate(order)
+                if node in inst
+            ]
+            if inst
+            else []
+        )
         inst_frames = {f for f, _ in instanced}
-        for f, node in enumerate(order):
-            m = mesh_of[node]
-            if m is not None and f not in inst_frames:
-                self.mesh_sources[f] = GltfMeshSource(self.doc, m, node)
+        mesh_of = g.meshes
+        for f in np.flatnonzero([mesh_of[node] is not None for node in order]).tolist():
+            if f not in inst_frames:
+                node = order[f]
+                self.mesh_sources[f] = GltfMeshSource(self.doc, mesh_of[node], node)  # type: ignore[arg-type]
         if instanced:
             self._instances(instanced)
-
-    def _segments(self, nodes: list[int]) -> list[str]:
-        return _unique(segment_names(self.graph.names, nodes), nodes)
 
     def _instances(self, instanced: list[tuple[int, Any]]) -> None:
         """Frames for EXT_mesh_gpu_instancing instances, inserted after each node's
@@ -482,13 +495,13 @@ class _Walk:
         for f in by_frame:
             after.setdefault(end[f], []).append(f)
         new_index = [0] * old_n
-        paths, parents, nodes, inst_of, locs = [], [], [], [], []
+        names_out, parents, nodes, inst_of, locs = [], [], [], [], []
         mesh_sources: dict[int, GltfMeshSource] = {}
         old_sources = self.mesh_sources
         for f in range(old_n):
-            new_index[f] = len(paths)
+            new_index[f] = len(names_out)
             p = self.parents[f]
-            paths.append(self.paths[f])
+            names_out.append(self.names[f])
             parents.append(-1 if p < 0 else new_index[p])
             nodes.append(self.nodes[f])
             inst_of.append(-1)
@@ -498,8 +511,8 @@ class _Walk:
             for owner in sorted(after.get(f, ()), reverse=True):
                 names, trs, loc = by_frame[owner]
                 taken = {
-                    paths[j].rsplit("/", 1)[-1]
-                    for j in range(len(paths))
+                    names_out[j]
+                    for j in range(new_index[owner], len(names_out))
                     if parents[j] == new_index[owner]
                 }
                 mesh = self.graph.meshes[self.nodes[owner]]
@@ -507,8 +520,8 @@ class _Walk:
                     seg = name
                     while seg in taken:
                         seg += "_instance"
-                    j = len(paths)
-                    paths.append(f"{self.paths[owner]}/{seg}")
+                    j = len(names_out)
+                    names_out.append(seg)
                     parents.append(new_index[owner])
                     nodes.append(-1)
                     inst_of.append(i)
@@ -518,7 +531,7 @@ class _Walk:
                         mesh_sources[j] = GltfMeshSource(
                             self.doc, mesh, self.nodes[owner], instance=i
                         )
-        self.paths, self.parents, self.nodes = paths, parents, nodes
+        self.names, self.parents, self.nodes = names_out, parents, nodes
         self.instance_of = inst_of
         self.locals = np.asarray(locs)
         self.mesh_sources = mesh_sources
