@@ -27,9 +27,10 @@ PINS = REAL / "mikedh/trimesh/models/pins.glb"
 POLE = REAL / "mikedh/trimesh/models/simple_pole.glb"
 BUILDING = REAL / "mikedh/trimesh/models/no_indices_3storybuilding.glb"
 ACME = REAL / "donmccurdy/glTF-Transform/packages/cli/test/in/ACMEBox.gltf"
+BOX = DATA / "gltf" / "BoxAnimated.gltf"
 FEATURES = DATA / "gltf" / "features.gltf"
 FEATURES_GLB = DATA / "gltf" / "features.glb"
-REAL_FILES = [PINS, POLE, BUILDING, ACME]
+REAL_FILES = [PINS, POLE, BUILDING, ACME, BOX]
 
 
 # ---- an independent reading of the file --------------------------------------------------
@@ -298,6 +299,17 @@ def test_animated_worlds_equal_hand_sampling(anim, time: float) -> None:
                 np.testing.assert_allclose(
                     world[f], hand[n], atol=1e-9, err_msg=f"{path.name} node {n} t={time}"
                 )
+
+
+@pytest.mark.parametrize("anim", [0, 1])
+@pytest.mark.parametrize("time", [-1.0, 0.0, 0.6, 1.25, 1.5, 1.875, 2.5, 3.0, 3.7083, 9.0])
+def test_public_animated_sample_equals_hand_sampling(anim: int, time: float) -> None:
+    doc, _ = read_json(BOX)
+    hand = hand_worlds(doc, hand_animated(doc, anim, time))
+    scene = xformtree.load(BOX, animation=anim)
+    world = scene.world(time)
+    for f, n in enumerate(scene.nodes.tolist()):
+        np.testing.assert_allclose(world[f], hand[n], atol=1e-9, err_msg=f"node {n} t={time}")
 
 
 def test_time_range_and_authored_pose_without_time() -> None:

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 import xformtree
-from test_gltf_read import FEATURES, PINS, hand_animated, hand_worlds, read_json
+from test_gltf_read import BOX, FEATURES, PINS, hand_animated, hand_worlds, read_json
 
 XFT = str(Path(sys.executable).with_name("xft"))
 SAMPLES = Path(__file__).parent.parent / "samples"
@@ -112,10 +112,11 @@ def test_meshes_are_carried_in_node_space(tmp_path: Path) -> None:
             np.testing.assert_allclose(x.vertices[x.face_indices], y.vertices[y.face_indices])
 
 
-def test_gltf_to_usd_to_gltf(tmp_path: Path) -> None:
+@pytest.mark.parametrize("which", ["features", "BoxAnimated"])
+def test_gltf_to_usd_to_gltf(tmp_path: Path, which: str) -> None:
     from pxr import Usd, UsdGeom
 
-    src = linear_only(tmp_path)
+    src = linear_only(tmp_path) if which == "features" else BOX
     usd = tmp_path / "scene.usda"
     r = convert(src, usd)
     assert r.returncode == 0, r.stderr
