@@ -115,6 +115,8 @@ def test_check_reports_gltf_findings(tmp_path: Path) -> None:
     path = tmp_path / "findings.gltf"
     path.write_text(json.dumps(doc))
     r = xft("check", path, "--scene", "0", "--format", "json")
+    side = json.loads(r.stdout)["findings"]
+    assert not any(f["code"] == "node-used-twice" for f in side)  # scene 0 lists no node twice
     other = xft("check", path, "--format", "json")
     codes = {f["code"]: f for f in json.loads(other.stdout)["findings"]}
     for code in (

@@ -63,15 +63,8 @@ def test_gltf_to_gltf_keeps_worlds_and_every_interpolation(tmp_path: Path, ext: 
     for anim in (0, 1):
         src = FEATURES
         out = tmp_path / f"out{anim}{ext}"
-        r = subprocess.run(
-            [XFT, "convert", str(src), str(out)], capture_output=True, text=True, timeout=120
-        )
+        r = convert(src, out, "--animation", str(anim))
         assert r.returncode == 0, r.stderr
-        if anim == 1:  # convert writes animation 0; the library call picks another
-            from xformtree.io.gltf.write import write_gltf
-
-            out.unlink()
-            write_gltf(xformtree.load(src, animation=1), out)
         doc, _ = read_json(src)
         back = xformtree.load(out)
         assert back.paths() == xformtree.load(src).paths()

@@ -12,7 +12,7 @@ from typing import Any
 
 import click
 
-from ..options import debug_option, format_option, scene_argument, time_option
+from ..options import debug_option, format_option, reader_options, scene_argument, time_option
 from ..render import format as _format
 from .world import join_lines, write
 
@@ -38,7 +38,7 @@ def check(scene: str, time: float | None, fmt: str) -> int:
     """
     from xformtree.scene.check import GIMBAL_DEG, ORTHONORMAL_TOL, check_scene
 
-    findings = check_scene(scene, time)
+    findings = check_scene(scene, time, **reader_options())
     errors = sum(f.severity == "error" for f in findings)
     warnings = len(findings) - errors
     if fmt == "json":

@@ -9,7 +9,7 @@ from __future__ import annotations
 import click
 
 from ..errors import warn
-from ..options import debug_option, scene_argument, time_option
+from ..options import debug_option, reader_options, scene_argument, time_option
 
 __all__ = ["convert"]
 
@@ -86,6 +86,7 @@ def convert(
         skip_existing=skip_existing,
         fsync=not no_fsync,
         mesh_format=mesh_format,
+        reader_options=reader_options(),
     )
     for w in result.warnings:
         warn(w)

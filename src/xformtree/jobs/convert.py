@@ -142,6 +142,7 @@ def convert(
     skip_existing: bool = False,
     fsync: bool = True,
     mesh_format: str = "usdc",
+    reader_options: Mapping[str, Any] | None = None,
 ) -> ConvertResult:
     """Convert the scene file ``source`` to ``output`` (format by its extension).
 
@@ -149,7 +150,8 @@ def convert(
     default: animation kept (keyframes <-> time samples). ``overwrite`` replaces an existing
     output, ``skip_existing`` keeps it (status "skipped"); neither ever lets the output be
     the input. ``mesh_format``: the files a USD -> YAML conversion exports the Mesh prims
-    to (``<OUT stem>_meshes/<prim path>.<format>``). Raises XformtreeError for bad input
+    to (``<OUT stem>_meshes/<prim path>.<format>``). ``reader_options`` go to
+    ``xformtree.load`` (glTF: ``scene``, ``animation``). Raises XformtreeError for bad input
     (located), a missing mesh file, an output that exists, or a write failure; the output
     is then left as it was.
     """
@@ -168,7 +170,7 @@ def convert(
             "every opinion); convert writes USD from YAML, and YAML from USD",
             file=str(src),
         )
-    scene = load(src)
+    scene = load(src, **(reader_options or {}))
     refuse_missing_meshes(scene, "convert writes every mesh")
     result.warnings.extend(_finding_warnings(scene))
     protos: Mapping[str, PrototypeInfo] = (

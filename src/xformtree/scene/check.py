@@ -91,12 +91,15 @@ class CheckFinding:
         }
 
 
-def check_scene(path: str | os.PathLike[str], time: float | None = None) -> list[CheckFinding]:
-    """Load ``path`` and validate it; a load failure is one error at its location."""
+def check_scene(
+    path: str | os.PathLike[str], time: float | None = None, **reader_options: Any
+) -> list[CheckFinding]:
+    """Load ``path`` (with ``reader_options``, e.g. a glTF ``scene``) and validate it; a
+    load failure is one error at its location."""
     from .. import load
 
     try:
-        scene = load(path)
+        scene = load(path, **reader_options)
     except XformtreeError as e:
         return [
             CheckFinding(
