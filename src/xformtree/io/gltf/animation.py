@@ -171,7 +171,7 @@ def read_channels(
         path = target.get("path")
         if path == "weights":
             continue
-        if path not in PATHS:
+        if not isinstance(path, str) or path not in PATHS:
             if path == "pointer" or isinstance(path, str):
                 findings.append(
                     Finding(
@@ -230,7 +230,7 @@ def _sampler(doc: GltfDocument, where: str, sampler: Any) -> tuple[str, Array, A
     if not isinstance(sampler, dict):
         raise doc.error(where, "expected an object")
     interp = sampler.get("interpolation", "LINEAR")
-    if interp not in INTERPOLATIONS:
+    if not isinstance(interp, str) or interp not in INTERPOLATIONS:
         raise doc.error(
             f"{where}.interpolation", f"expected LINEAR, STEP or CUBICSPLINE, got {interp!r}"
         )

@@ -103,10 +103,10 @@ class GltfDocument:
 
     def buffer(self, index: int, where: str) -> bytes:
         """The bytes of ``buffers[index]`` (GLB BIN chunk, data URI or external file)."""
+        buf = self.item("buffers", index, where)
         got = self._buffers.get(index)
         if got is not None:
             return got
-        buf = self.item("buffers", index, where)
         here = f"buffers[{index}]"
         length = buf.get("byteLength")
         if isinstance(length, bool) or not isinstance(length, int) or length < 0:
@@ -158,10 +158,11 @@ class GltfDocument:
         acc = self.item("accessors", index, where)
         here = f"accessors[{index}]"
         ctype = acc.get("componentType")
-        dtype = COMPONENT_TYPES.get(ctype) if isinstance(ctype, int) else None
+        dtype = COMPONENT_TYPES.get(ctype) if type(ctype) is int else None
         if dtype is None:
             raise self.error(f"{here}.componentType", f"unknown componentType {ctype!r}")
-        shape = COMPONENTS.get(acc.get("type"))  # type: ignore[arg-type]
+        kind = acc.get("type")
+        shape = COMPONENTS.get(kind) if isinstance(kind, str) else None
         if shape is None:
             raise self.error(f"{here}.type", f"unknown accessor type {acc.get('type')!r}")
         count = acc.get("count")
@@ -261,7 +262,8 @@ class GltfDocument:
         ind, val = sparse.get("indices"), sparse.get("values")
         if not isinstance(ind, dict) or not isinstance(val, dict):
             raise self.error(here, "expected `indices` and `values` objects")
-        itype = COMPONENT_TYPES.get(ind.get("componentType"))  # type: ignore[arg-type]
+        ictype = ind.get("componentType")
+        itype = COMPONENT_TYPES.get(ictype) if type(ictype) is int else None
         if itype is None or itype.kind != "u":
             raise self.error(f"{here}.indices.componentType", "expected 5121, 5123 or 5125")
         fake = {"bufferView": ind.get("bufferView"), "byteOffset": ind.get("byteOffset", 0)}

@@ -35,7 +35,7 @@ class GltfMeshSource:
         self.index = index
         self.node = node
         self.instance = instance
-        mesh = document.items("meshes")[index]
+        mesh = document.item("meshes", index, f"nodes[{node}].mesh")
         self.name = mesh.get("name") if isinstance(mesh.get("name"), str) else None
         self.label = f"mesh {index}" + (f" ({self.name})" if self.name else "")
         self.file: str | None = document.file

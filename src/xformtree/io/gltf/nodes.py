@@ -88,6 +88,7 @@ def _stack(doc: GltfDocument, key: str, rows: list[int], vals: list[Any], n: int
     return np.array(vals, dtype=np.float64).reshape(len(rows), n)
 
 
+@np.errstate(over="ignore", invalid="ignore")  # huge values: inf/nan, reported by check
 def node_graph(doc: GltfDocument) -> NodeGraph:
     """Parents and static locals of every node of ``doc`` (see :class:`NodeGraph`).
 
@@ -151,7 +152,10 @@ def node_graph(doc: GltfDocument) -> NodeGraph:
         for i in trs[k][0]:
             authored[i] = (*authored[i], k)
     graph_instanced = [
-        i for i in instanced if "EXT_mesh_gpu_instancing" in (nodes[i]["extensions"] or {})
+        i
+        for i in instanced
+        if isinstance(nodes[i]["extensions"], dict)
+        and "EXT_mesh_gpu_instancing" in nodes[i]["extensions"]
     ]
     _check_cycles(doc, parent, children)
     t = np.zeros((n, 3))

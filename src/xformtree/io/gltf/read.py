@@ -555,7 +555,8 @@ def _unused(doc: GltfDocument, graph: NodeGraph, findings: list[Finding]) -> Non
         return
     used_root = np.zeros(n, dtype=bool)
     for sc in scenes:
-        for r in sc.get("nodes", []) if isinstance(sc, dict) else []:
+        roots = sc.get("nodes") if isinstance(sc, dict) else None
+        for r in roots if isinstance(roots, list) else []:
             if isinstance(r, int) and 0 <= r < n:
                 used_root[r] = True
     top = np.where(graph.parent >= 0, graph.parent, np.arange(n))  # parent, or itself
