@@ -263,3 +263,31 @@ def test_property_points_and_tangents(lin, t, pts):
     tan2 = (lin @ tan.T).T
     scale = np.linalg.norm(tan2, axis=1) + 1e-300
     assert np.abs(np.einsum("ij,ij->i", n2, tan2) / scale).max() < 1e-8
+
+
+def test_one_singular_rule_matches_numpy_matrix_rank():
+    """affine.singular is numpy's matrix_rank rule (rank < 3 at its default tolerance);
+    non-finite parts count as singular; bake and invert refuse exactly those."""
+    from xformtree.transform.affine import invert, singular
+
+    rng = np.random.default_rng(7)
+    good = rng.normal(size=(50, 3, 3))
+    flat = good.copy()
+    flat[:, 2] = flat[:, 0] * 2.0 + flat[:, 1]  # rank 2
+    tiny = np.diag([1.0, 1.0, 1e-17])[None]  # below 3·eps·1
+    stack = np.concatenate([good, flat, tiny, np.zeros((1, 3, 3))])
+    expected = np.linalg.matrix_rank(stack) < 3
+    assert singular(stack).tolist() == expected.tolist()
+    nan = np.eye(3)
+    nan[1, 1] = np.nan
+    assert bool(singular(nan))
+    for lin, bad in ((good[0], False), (flat[0], True), (tiny[0], True)):
+        m = np.eye(4)
+        m[:3, :3] = lin
+        if bad:
+            with pytest.raises(XformtreeError, match="singular"):
+                bake(Mesh("t", np.eye(3), np.array([3]), np.arange(3)), m)
+            with pytest.raises(XformtreeError, match="singular"):
+                invert(m)
+        else:
+            np.testing.assert_allclose(invert(m)[:3, :3], np.linalg.inv(lin), rtol=1e-9)

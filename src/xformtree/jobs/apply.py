@@ -79,7 +79,6 @@ USD_FORMATS = ("usda", "usdc", "usd")
 #: Side files a format writes beside its main file (main file's stem + this suffix).
 _SIDE_FILES = {"gltf": (".bin",), "obj": (".mtl",)}
 _NAME_BAD = re.compile(r"[^A-Za-z0-9_]")
-_SINGULAR_RTOL = 3 * np.finfo(np.float64).eps  # as bake.check_bakeable
 
 
 @dataclass
@@ -392,8 +391,7 @@ def _check_bakeable(scene: Scene, indices: Sequence[int], mats: Array) -> None:
     """Before anything is written: every matrix a mesh is baked with must be invertible
     (normals and winding need the inverse); XformtreeError located at the first that is not."""
     idx = np.asarray(indices, dtype=np.int64)
-    sv = np.linalg.svd(mats[idx, :3, :3], compute_uv=False)  # (k, 3), descending
-    bad = np.flatnonzero(~(sv[:, -1] > _SINGULAR_RTOL * sv[:, 0]))
+    bad = np.flatnonzero(affine.singular(mats[idx, :3, :3]))
     if bad.size:
         frame = scene.frames[int(idx[bad[0]])]
         more = f" (and {bad.size - 1} more)" if bad.size > 1 else ""

@@ -44,6 +44,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import XformtreeError
 from ..io import atomic
+from ..transform.affine import singular
 
 __all__ = [
     "ORDER_TEXT",
@@ -85,8 +86,6 @@ UNITS: dict[str, float] = {
 }
 
 PIVOTS = ("origin", "center", "bbox-min")
-
-_SINGULAR_RTOL = 3 * np.finfo(np.float64).eps
 
 
 def meters_per_unit(spec: str | float) -> float:
@@ -179,8 +178,7 @@ class BatchTransform:
             set_(self, "units_from", meters_per_unit(self.units_from))
             set_(self, "units_to", meters_per_unit(self.units_to or 0.0))
         lin = self.matrix(np.zeros((2, 3)))[:3, :3]
-        sv = np.linalg.svd(lin, compute_uv=False)
-        if not (np.isfinite(sv).all() and sv[-1] > _SINGULAR_RTOL * sv[0]):
+        if singular(lin):
             raise XformtreeError(
                 f"the transform is singular (scale {list(self.scale)}): it would flatten "
                 "every mesh and has no inverse for the normals"

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..io.textrows import iter_row_chunks
-from ..transform.affine import _check_nonsingular, check_affine
+from ..transform.affine import check_affine, normal_matrix
 
 __all__ = ["KINDS", "RowTransform", "iter_transformed_rows"]
 
@@ -44,8 +44,7 @@ class RowTransform:
         self.kind = kind
         self.translation = m[:3, 3].copy()
         if kind == "normals":
-            _check_nonsingular(m[:3, :3], "the frame change")
-            self.linear = np.linalg.inv(m[:3, :3]).T
+            self.linear = normal_matrix(m, "the frame change")
         else:
             self.linear = m[:3, :3].copy()
 

@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import XformtreeError
-from ..transform.affine import check_affine
+from ..transform.affine import check_affine, normal_matrix, singular
 from .formats import Mesh
 
 __all__ = [
@@ -41,7 +41,6 @@ Array = NDArray[np.float64]
 _GROUP = 4  # vertices per row of the grouped product
 _BLOCK = 2048  # grouped rows per block (8192 vertices)
 _SMALL = 4096  # below this many rows, one plain (n, 3) @ (3, 3) product is faster
-_SINGULAR_RTOL = 3 * np.finfo(np.float64).eps  # as affine.py and numpy's matrix_rank
 
 
 def check_bakeable(matrix: ArrayLike) -> tuple[Array, float]:
@@ -53,8 +52,7 @@ def check_bakeable(matrix: ArrayLike) -> tuple[Array, float]:
     if m.shape != (4, 4):
         raise XformtreeError(f"expected one (4, 4) transform, got shape {m.shape}")
     lin = m[:3, :3]
-    sv = np.linalg.svd(lin, compute_uv=False)
-    if not sv[0] > 0 or sv[-1] <= _SINGULAR_RTOL * sv[0]:
+    if singular(lin):
         raise XformtreeError(
             "the transform is singular (a zero scale?): its linear part has no inverse, "
             "so normals and winding are undefined"
@@ -99,7 +97,7 @@ def transform_normals_fast(normals: ArrayLike, matrix: ArrayLike) -> Array:
     m = check_affine(matrix, "transform")
     src = np.ascontiguousarray(normals, dtype=np.float64).reshape(-1, 3)
     out = np.empty_like(src)
-    inv = np.linalg.inv(m[:3, :3])  # rows: n @ inv = (inv.T @ n).T
+    inv = normal_matrix(m).T  # rows: n @ A⁻¹ = (A⁻ᵀ·n)ᵀ
     n = src.shape[0]
     head = n - n % _GROUP if n >= _SMALL else 0
     if head:

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from ..errors import XformtreeError
 from ..rotation.euler import EulerSeq, euler_from_quat, parse_seq
 from ..rotation.matrix import _quat_from_matrix
-from ..transform.affine import _SINGULAR_RTOL, decompose, invert, translate
+from ..transform.affine import decompose, invert, singular, translate
 
 if TYPE_CHECKING:  # the scene model imports nothing heavy either; only needed for hints
     from ..transform.ops import Op
@@ -59,12 +59,9 @@ def frame_to_world(scene: Scene, path: str, time: float | None = None) -> Array:
 
 
 def singular_mask(mats: Array) -> NDArray[np.bool_]:
-    """(N,) True where a (N, 4, 4) stack has a singular or non-finite linear part (the same
-    rule as ``affine.invert``: smallest singular value <= 3·eps·largest)."""
-    lin = np.asarray(mats, dtype=np.float64)[..., :3, :3]
-    finite = np.isfinite(lin).all(axis=(-2, -1))
-    sv = np.linalg.svd(np.where(finite[..., None, None], lin, 0.0), compute_uv=False)
-    return ~finite | (sv[..., -1] <= _SINGULAR_RTOL * sv[..., 0])
+    """(N,) True where a (N, 4, 4) stack has a singular or non-finite linear part
+    (:func:`xformtree.transform.affine.singular`)."""
+    return singular(np.asarray(mats, dtype=np.float64)[..., :3, :3])
 
 
 def _world_to(scene: Scene, path: str, time: float | None) -> Array:

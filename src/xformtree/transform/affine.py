@@ -47,13 +47,17 @@ __all__ = [
     "transform_points",
     "transform_vectors",
     "transform_normals",
+    "SINGULAR_RTOL",
+    "singular",
+    "check_nonsingular",
+    "normal_matrix",
 ]
 
 Array = NDArray[np.float64]
 
-# A linear part whose smallest singular value is at most this times its largest is singular
-# (numpy.linalg.matrix_rank's default tolerance for a 3x3 matrix).
-_SINGULAR_RTOL = 3 * np.finfo(np.float64).eps
+#: A linear part whose smallest singular value is at most this times its largest is singular
+#: (numpy.linalg.matrix_rank's default tolerance for a 3x3 matrix).
+SINGULAR_RTOL = 3 * np.finfo(np.float64).eps
 
 
 # --------------------------------------------------------------------------------------------
@@ -122,14 +126,33 @@ def check_affine(m: ArrayLike, name: str = "matrix") -> Array:
     return arr
 
 
-def _check_nonsingular(lin: Array, name: str) -> None:
-    """Raise XformtreeError(index=) if a (..., 3, 3) linear part is singular."""
-    sv = np.linalg.svd(lin, compute_uv=False)
-    singular = sv[..., -1] <= _SINGULAR_RTOL * sv[..., 0]
-    if singular.any():
+def singular(lin: ArrayLike) -> NDArray[np.bool_]:
+    """Whether each (..., 3, 3) linear part is singular: non-finite, or its smallest singular
+    value is at most :data:`SINGULAR_RTOL` times its largest (a zero matrix included). The
+    one rule for every "has no inverse" check (a bool array of the leading shape)."""
+    a = np.asarray(lin, dtype=np.float64)
+    finite = np.isfinite(a).all(axis=(-2, -1))
+    sv = np.linalg.svd(np.where(finite[..., None, None], a, 0.0), compute_uv=False)
+    return ~finite | ~(sv[..., -1] > SINGULAR_RTOL * sv[..., 0])
+
+
+def check_nonsingular(lin: ArrayLike, name: str = "matrix") -> None:
+    """Raise XformtreeError (``index`` = first singular element of a stack) if a (..., 3, 3)
+    linear part is :func:`singular`."""
+    bad = singular(lin)
+    if bad.any():
         raise XformtreeError(
-            f"{name} is singular: its linear part has no inverse", index=_first_bad(singular)
+            f"{name} is singular: its linear part has no inverse", index=_first_bad(bad)
         )
+
+
+def normal_matrix(m: ArrayLike, name: str = "matrix") -> Array:
+    """``A⁻ᵀ`` (..., 3, 3) for affine m (..., 4, 4): the matrix normals transform by (then
+    renormalized), so they stay perpendicular to transformed tangents under non-uniform
+    scale and shear. XformtreeError if the linear part is singular."""
+    lin = check_affine(m, name)[..., :3, :3]
+    check_nonsingular(lin, name)
+    return np.swapaxes(np.linalg.inv(lin), -1, -2)
 
 
 def _embed(lin: Array, trans: Array | None = None) -> Array:
@@ -274,7 +297,7 @@ def invert(m: ArrayLike) -> Array:
     """
     mm = check_affine(m)
     lin = mm[..., :3, :3]
-    _check_nonsingular(lin, "matrix")
+    check_nonsingular(lin, "matrix")
     inv = np.linalg.inv(lin)
     return _embed(inv, -np.einsum("...ij,...j->...i", inv, mm[..., :3, 3]))
 
@@ -347,7 +370,7 @@ def decompose(m: ArrayLike) -> Decomposition:
     """
     mm = check_affine(m)
     lin = mm[..., :3, :3]
-    _check_nonsingular(lin, "matrix")
+    check_nonsingular(lin, "matrix")
     q, u = np.linalg.qr(lin)
     d = np.sign(np.diagonal(u, axis1=-2, axis2=-1)).copy()  # never 0: lin is non-singular
     # Q·U = (Q·D)·(D·U) for D = diag(d), d = ±1: make D·U's diagonal positive.
@@ -421,8 +444,6 @@ def transform_normals(m: ArrayLike, n: ArrayLike) -> Array:
     """
     mm = check_affine(m)
     nn = _check_vec3(n, "normals")
-    lin = mm[..., :3, :3]
-    _check_nonsingular(lin, "matrix")
-    out = np.einsum("...ji,...j->...i", np.linalg.inv(lin), nn)  # inv(A)ᵀ · n
+    out = np.einsum("...ij,...j->...i", normal_matrix(mm), nn)
     norm = np.linalg.norm(out, axis=-1, keepdims=True)
     return np.divide(out, norm, out=np.zeros_like(out), where=norm > 0)

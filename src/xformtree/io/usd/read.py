@@ -34,7 +34,6 @@ USD only warns about and composes around (a missing sublayer, reference or paylo
 from __future__ import annotations
 
 import contextlib
-import gc
 import os
 import re
 from collections.abc import Iterator, Sequence
@@ -47,6 +46,7 @@ from numpy.typing import NDArray
 from ...errors import XformtreeError
 from ...scene.model import Finding, Frame, Scene
 from ...transform.ops import Op, _num
+from ..gcpause import gc_paused
 
 __all__ = ["MESH_PREFIX", "UsdFrame", "UsdOp", "UsdScene", "load_usd_scene", "usd_orient_quat"]
 
@@ -569,19 +569,6 @@ def _traverse(
     return paths, parents, prims, types, mats, resets
 
 
-@contextlib.contextmanager
-def _gc_paused() -> Iterator[None]:
-    """Python's cyclic collector paused: the traversal allocates a few objects per prim
-    and makes no cycles, and full collections over them cost up to a third of it."""
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if enabled:
-            gc.enable()
-
-
 class _PrimError(Exception):
     def __init__(self, prim: str, error: BaseException) -> None:
         super().__init__(prim)
@@ -765,7 +752,7 @@ def load_usd_scene(path: str | os.PathLike[str]) -> UsdScene:
         err = _layer_failure(text)
         if err is not None:
             raise err if err.file else XformtreeError(err.message, file=file)
-    with _gc_paused():
+    with gc_paused():
         return _scene_of(stage, file, warnings)
 
 

@@ -51,7 +51,6 @@ collector is paused; during the rapidyaml call, file descriptor 2 points at /dev
 from __future__ import annotations
 
 import ctypes
-import gc
 import json
 import os
 import re
@@ -75,6 +74,7 @@ from yaml.events import (
 )
 
 from xformtree.errors import XformtreeError
+from xformtree.io.gcpause import gc_paused
 
 try:  # libyaml's C parser, as bundled with PyYAML's wheels
     from yaml._yaml import CParser as _CParser
@@ -313,7 +313,7 @@ def load_yaml(source: str | bytes, name: str, *, fast: bool | None = None) -> Ya
         fast = len(src) >= FAST_MIN_BYTES
     declined = None
     if fast:
-        with _no_gc():
+        with gc_paused():
             data, declined = _fast_load(src)
         if declined is None:
             return YamlDoc(data, name, loader="fast", src=src)
@@ -381,20 +381,6 @@ def _as_utf8(source: str | bytes, name: str) -> bytes:
 # --------------------------------------------------------------------------------------
 
 _nest_lock = threading.Lock()
-
-
-@contextmanager
-def _no_gc() -> Iterator[None]:
-    """Pause the cyclic garbage collector: building millions of containers otherwise
-    triggers collections that rescan them all (~30% of the load time). Nothing built here
-    forms a reference cycle."""
-    was = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if was:
-            gc.enable()
 
 
 def _libyaml_nest_api() -> tuple[Any, Any] | None:
@@ -469,7 +455,7 @@ def _load_exact(src: bytes, name: str) -> tuple[Any, int, dict]:
     """(data, root position, {id(container): (value positions, key positions or None)}).
 
     Positions are packed ``line << 32 | column`` (0-based, as libyaml's marks)."""
-    with _nesting_limit(MAX_DEPTH + 1), _no_gc():
+    with _nesting_limit(MAX_DEPTH + 1), gc_paused():
         parser = _parser(src)
         try:
             budget = FLOW_WORK + FLOW_WORK_PER_BYTE * len(src)

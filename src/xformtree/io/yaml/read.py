@@ -25,7 +25,6 @@ characters of paths: ~3·10^10 for 100,000 levels).
 from __future__ import annotations
 
 import difflib
-import gc
 import math
 import os
 import re
@@ -40,6 +39,7 @@ from ...errors import XformtreeError
 from ...rotation.axis_angle import quat_from_axis_angle
 from ...rotation.euler import parse_seq, quat_from_euler
 from ...scene.model import Finding, Frame, Scene, _LazyFrame
+from ...transform.affine import singular
 from ...transform.keyframes import Track
 from ...transform.ops import (
     KINDS,
@@ -50,6 +50,7 @@ from ...transform.ops import (
     ops_matrices,
     trs_matrices,
 )
+from ..gcpause import gc_paused
 from .parser import YamlDoc, load_yaml_file
 
 __all__ = ["MAX_FRAMES", "NAME_PATTERN", "UNIT_TOL", "load_yaml_scene", "scene_from_yaml"]
@@ -63,7 +64,6 @@ MAX_FRAMES = 1_000_000
 
 _NAME_RE = re.compile(NAME_PATTERN)
 _NO = object()  # "key absent" (None is an authored null)
-_SINGULAR_RTOL = 3 * np.finfo(np.float64).eps
 
 _ROOT_KEYS = ("xformtree", "up_axis", "meters_per_unit", "prototypes", "frames")
 _PROTO_KEYS = ("mesh", "children")
@@ -1204,8 +1204,7 @@ class _Reader:
             raise self._at(
                 path + (3,), f"{lab}: last row [{found}] is not affine: expected [0, 0, 0, 1]"
             )
-        sv = np.linalg.svd(np.array([r[:3] for r in rows[:3]]), compute_uv=False)
-        if not sv[-1] > _SINGULAR_RTOL * sv[0]:
+        if singular(np.array([r[:3] for r in rows[:3]])):
             raise self._at(
                 path,
                 f"{lab}: found a singular matrix (its 3x3 part has no inverse), "
@@ -1219,8 +1218,7 @@ class _Reader:
             return  # translate, rotations and shear are invertible; matrix ops are checked
         fwd = Op(op.kind, op.value, ops=op.ops)
         m = fwd.matrix()
-        sv = np.linalg.svd(m[:3, :3], compute_uv=False)
-        if not (np.isfinite(sv).all() and sv[-1] > _SINGULAR_RTOL * sv[0]):
+        if singular(m[:3, :3]):
             raise self._at(
                 path, f"invert: the op ({fwd.label()}) is singular: expected an op with an inverse"
             )
@@ -1875,15 +1873,8 @@ def scene_from_yaml(doc: YamlDoc, base_dir: str | os.PathLike[str]) -> Scene:
     XformtreeError located in the document for anything SPEC.md calls an error; missing
     mesh files and non-unit quaternions or axes as authored are ``Scene.findings``.
     """
-    # The load makes millions of small objects and no reference cycles: the cyclic
-    # collector would only rescan the parsed document over and over.
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
+    with gc_paused():
         return _Reader(doc, Path(base_dir)).read()
-    finally:
-        if enabled:
-            gc.enable()
 
 
 def load_yaml_scene(path: str | os.PathLike[str]) -> Scene:
