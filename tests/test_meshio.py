@@ -249,7 +249,10 @@ def test_usd_left_handed_mesh_becomes_right_handed(tmp_path):
 def test_gltf_side_files_do_not_collide(tmp_path):
     write_mesh_file(Asset([sphere()]), tmp_path / "a.gltf")
     write_mesh_file(Asset([sphere().replace(vertices=sphere().vertices * 2)]), tmp_path / "b.gltf")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.bin", "a.gltf", "b.bin", "b.gltf"]
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert [n for n in names if n.endswith(".gltf")] == ["a.gltf", "b.gltf"]
+    bins = [n for n in names if n.endswith(".bin")]
+    assert len(bins) == 2 and bins[0].startswith("a.") and bins[1].startswith("b.")
     a = read_mesh_file(tmp_path / "a.gltf").meshes[0]
     b = read_mesh_file(tmp_path / "b.gltf").meshes[0]
     np.testing.assert_allclose(b.vertices, a.vertices * 2, rtol=1e-6)
@@ -390,9 +393,9 @@ def test_full_disk_leaves_the_old_file_and_no_temporary(tmp_path, monkeypatch):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
     monkeypatch.setattr(atomic.os, "write", full)
-    with pytest.raises(OSError) as info:
+    with pytest.raises(XformtreeError, match="No space left on device") as info:
         write_mesh_file(Asset([sphere()]), target)
-    assert info.value.errno == errno.ENOSPC
+    assert info.value.file == str(target)  # the error names the output
     monkeypatch.undo()
     assert target.read_bytes() == b"previous complete file"
     assert [p.name for p in tmp_path.iterdir()] == ["ball.glb"]
@@ -411,21 +414,20 @@ def test_stale_temporaries_of_dead_processes_are_removed(tmp_path):
     import subprocess
     import sys
 
-    final = tmp_path / "a.glb"
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
                           capture_output=True, text=True, check=True)  # fmt: skip
     pid = int(dead.stdout)
-    host = atomic._HOST
-    stale = tmp_path / f".a.glb.{host}-{pid}{atomic.TEMP_MARK}1234.glb"
-    live = tmp_path / f".a.glb.{host}-{os.getpid()}{atomic.TEMP_MARK}5678.glb"
-    other_host = tmp_path / f".a.glb.elsewhere-{pid}{atomic.TEMP_MARK}9abc.glb"
-    other_file = tmp_path / f".b.glb.{host}-{pid}{atomic.TEMP_MARK}1234.glb"
-    for p in (stale, live, other_host, other_file):
+    host, run, mark = atomic._HOST, "0123456789ab", atomic.TEMP_MARK
+    stale = tmp_path / f"{mark}.{host}.{pid}.{run}.00001234.glb"
+    live = tmp_path / f"{mark}.{host}.{os.getpid()}.{run}.00005678.glb"
+    other_host = tmp_path / f"{mark}.0000aaaabbbb.{pid}.{run}.00009abc.glb"
+    for p in (stale, live, other_host):
         p.write_bytes(b"partial")
-    assert atomic.remove_stale_temporaries(tmp_path, final.name) == 1
-    assert not stale.exists() and live.exists() and other_host.exists() and other_file.exists()
-    assert atomic.remove_stale_temporaries(tmp_path) == 1  # any output's
-    assert not other_file.exists() and live.exists() and other_host.exists()
+    assert atomic.remove_stale_temporaries(tmp_path) == 1
+    assert not stale.exists() and live.exists() and other_host.exists()
+    assert atomic.remove_run_temporaries(tmp_path, "ba9876543210") == 0
+    assert atomic.remove_run_temporaries(tmp_path, run) == 2  # the run is over: all of it
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize("err, words", [(errno.EROFS, "read-only"), (errno.EACCES, "not writable")])

@@ -6,11 +6,16 @@ never crosses a file system), flushed and ``fsync``-ed, then moved over the fina
 itself survives a crash. A failure or interruption before the rename removes the temporary
 file; a process killed outright (SIGKILL, power loss) can leave one behind, named
 
-    .<final name>.<host>-<pid>.xft-tmp<suffix>
+    .xft-tmp.<host id>.<pid>.<run id>.<random><final suffix>
 
-(a hidden file that no mesh glob matches); :func:`remove_stale_temporaries` deletes those
-of processes on this host that no longer run, which is what a batch does first in each of
-its output folders.
+(a hidden file that no mesh glob matches; short, so it never makes a valid final name too
+long). The host id is a hash of the full host name and machine id (no two hosts of a
+cluster share it), the run id is per process unless a job sets one (:func:`set_run_id`).
+:func:`remove_stale_temporaries` deletes those of processes on this host that no longer run
+(what a batch does first in each of its output folders); :func:`remove_run_temporaries`
+those of one run (what a batch does at its end, for workers killed mid-file).
+
+Errors writing a file (a full disk, an I/O error) are XformtreeError naming the final path.
 
 Many outputs (a batch) can share one flush: with ``WriteOptions(deferred=DeferredCommits())``
 each output stays under its temporary name until :meth:`DeferredCommits.commit`, which makes
@@ -25,24 +30,32 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import errno
+import hashlib
 import os
 import re
 import secrets
 import socket
+import uuid
 from collections.abc import Callable, Hashable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from ..errors import XformtreeError
 
 __all__ = [
     "TEMP_MARK",
     "DeferredCommits",
+    "OutputExists",
+    "content_name",
     "WriteOptions",
     "atomic_path",
     "check_writable_folder",
     "fsync_folder",
+    "remove_run_temporaries",
     "remove_stale_temporaries",
+    "run_id",
+    "set_run_id",
     "sync_files",
     "temporary_name",
     "write_bytes",
@@ -52,18 +65,68 @@ __all__ = [
 #: The marker every temporary output name carries.
 TEMP_MARK = ".xft-tmp"
 
-_HOST = re.sub(r"[^A-Za-z0-9_]", "_", socket.gethostname())[:40] or "host"
-_TEMP_RE = re.compile(r"^\.(?P<final>.+)\.(?P<host>[A-Za-z0-9_]+)-(?P<pid>\d+)\.xft-tmp")
+_TEMP_RE = re.compile(
+    r"^\.xft-tmp\.(?P<host>[0-9a-f]{12})\.(?P<pid>\d+)\.(?P<run>[0-9a-f]{12})\.[0-9a-f]{8}"
+)
+
+
+def _host_id() -> str:
+    machine = ""
+    for name in ("/etc/machine-id", "/var/lib/dbus/machine-id"):
+        try:
+            with open(name, encoding="ascii", errors="replace") as fh:
+                machine = fh.read().strip()
+            break
+        except OSError:
+            continue
+    text = f"{socket.gethostname()}\0{machine}\0{uuid.getnode()}"
+    return hashlib.sha256(text.encode("utf-8", "replace")).hexdigest()[:12]
+
+
+_HOST = _host_id()
+_RUN = uuid.uuid4().hex[:12]
+
+
+def run_id() -> str:
+    """The run id temporaries of this process carry (12 hex digits)."""
+    return _RUN
+
+
+def set_run_id(run: str) -> None:
+    """Tag this process's next temporaries with ``run`` (a batch's id, set in each worker
+    so the batch can remove what its killed workers left)."""
+    global _RUN
+    if not re.fullmatch(r"[0-9a-f]{12}", run):
+        raise ValueError(f"a run id is 12 lowercase hex digits, got {run!r}")
+    _RUN = run
 
 
 def temporary_name(final: str | os.PathLike[str]) -> Path:
     """A fresh temporary path beside ``final`` that keeps its extension (pxr picks a file
-    format by extension): ``dir/.name.ext.<host>-<pid>.xft-tmp<random>.ext``."""
+    format by extension): ``dir/.xft-tmp.<host>.<pid>.<run>.<random><ext>``."""
     final = Path(final)
+    ext = final.suffix if len(final.suffix) <= 16 else ""
     tag = secrets.token_hex(4)
-    return final.with_name(
-        f".{final.name}.{_HOST}-{os.getpid()}{TEMP_MARK}{tag}{''.join(final.suffixes[-1:])}"
-    )
+    return final.with_name(f"{TEMP_MARK}.{_HOST}.{os.getpid()}.{_RUN}.{tag}{ext}")
+
+
+class OutputExists(XformtreeError):
+    """The output appeared (another process wrote it) and was not to be replaced."""
+
+
+def _exists_error(final: Path) -> OutputExists:
+    return OutputExists("output exists (use --overwrite or --skip-existing)", file=str(final))
+
+
+def _write_error(e: OSError, final: Path) -> XformtreeError:
+    """A write failure as an error naming the output (an OSError from os.write names none)."""
+    return XformtreeError(f"cannot write: {e.strerror or e}", file=str(final))
+
+
+def content_name(stem: str, data: bytes, suffix: str) -> str:
+    """``<stem>.<16 hex digits of the data's SHA-256><suffix>``: a side file named by its
+    content, so a new main file never refers to an old side file (see :func:`write_files`)."""
+    return f"{stem}.{hashlib.sha256(data).hexdigest()[:16]}{suffix}"
 
 
 @dataclass(frozen=True)
@@ -97,12 +160,17 @@ class DeferredCommits:
         self.fsync = fsync
         self.owner: Hashable = None
         self._pending: list[tuple[Hashable, Path, Path, bool]] = []
+        self._after: list[tuple[Hashable, Callable[[], None]]] = []
 
     def __len__(self) -> int:
         return len(self._pending)
 
     def add(self, tmp: Path, final: Path, overwrite: bool) -> None:
         self._pending.append((self.owner, tmp, final, overwrite))
+
+    def after(self, fn: Callable[[], None]) -> None:
+        """Run ``fn`` once the current owner's files are renamed (not if they fail)."""
+        self._after.append((self.owner, fn))
 
     def discard(self, owner: Hashable) -> None:
         """Drop (and delete) the temporaries of ``owner`` (its output failed)."""
@@ -114,6 +182,7 @@ class DeferredCommits:
             else:
                 keep.append(entry)
         self._pending = keep
+        self._after = [a for a in self._after if a[0] != owner]
 
     def abandon(self) -> None:
         """Delete every pending temporary (an interrupted run): nothing is renamed."""
@@ -121,6 +190,7 @@ class DeferredCommits:
             with contextlib.suppress(OSError):
                 tmp.unlink()
         self._pending = []
+        self._after = []
 
     def commit(self) -> dict[Hashable, BaseException]:
         """Flush every pending file (if ``fsync``), rename each over its final name in the
@@ -128,6 +198,7 @@ class DeferredCommits:
         owners whose flush or rename failed, with the error (their other temporaries are
         deleted; a failed flush fails the whole group, none of it renamed)."""
         pending, self._pending = self._pending, []
+        after, self._after = self._after, []
         if not pending:
             return {}
         failed: dict[Hashable, BaseException] = {}
@@ -135,11 +206,11 @@ class DeferredCommits:
             try:
                 sync_files(tmp for _, tmp, _, _ in pending)
             except BaseException as e:  # nothing of this group is renamed
-                for owner, tmp, _, _ in pending:
-                    failed[owner] = e
+                for owner, tmp, final, _ in pending:
+                    failed.setdefault(owner, _write_error(e, final) if _is_os(e) else e)
                     with contextlib.suppress(OSError):
                         tmp.unlink()
-                if not isinstance(e, OSError):
+                if not _is_os(e):
                     raise
                 return failed
         folders: set[Path] = set()
@@ -152,12 +223,19 @@ class DeferredCommits:
                 _rename(tmp, final, overwrite)
                 folders.add(final.parent)
             except Exception as e:
-                failed[owner] = e
+                failed[owner] = _write_error(e, final) if isinstance(e, OSError) else e
                 with contextlib.suppress(OSError):
                     tmp.unlink()
+        for owner, fn in after:
+            if owner not in failed:
+                fn()
         if self.fsync:
             _concurrently(_fsync_dir, sorted(folders))
         return failed
+
+
+def _is_os(e: BaseException) -> bool:
+    return isinstance(e, OSError)
 
 
 #: Threads that fsync a group's files at once (the file system then commits them together).
@@ -229,9 +307,12 @@ def atomic_path(
         yield tmp
         if not tmp.exists():
             raise XformtreeError("the writer produced no file", file=str(final))
-        if opts.fsync and opts.deferred is None:
-            _fsync_file(tmp)
-        _commit(tmp, final, opts)
+        try:
+            if opts.fsync and opts.deferred is None:
+                _fsync_file(tmp)
+            _commit(tmp, final, opts)
+        except OSError as e:
+            raise _write_error(e, final) from None
     except BaseException:
         with contextlib.suppress(OSError):
             tmp.unlink()
@@ -255,16 +336,12 @@ def _rename(tmp: Path, final: Path, overwrite: bool) -> None:
         try:
             os.link(tmp, final)
         except FileExistsError:
-            raise XformtreeError(
-                "output exists (use --overwrite or --skip-existing)", file=str(final)
-            ) from None
+            raise _exists_error(final) from None
         except OSError as e:  # file systems without hard links
             if e.errno not in (errno.EPERM, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EXDEV):
                 raise
             if final.exists():
-                raise XformtreeError(
-                    "output exists (use --overwrite or --skip-existing)", file=str(final)
-                ) from None
+                raise _exists_error(final) from None
             os.replace(tmp, final)
         else:
             tmp.unlink()
@@ -277,17 +354,20 @@ def write_bytes(
     final = Path(final)
     tmp = temporary_name(final)
     try:
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
         try:
-            view = memoryview(data)
-            while view:
-                n = os.write(fd, view)
-                view = view[n:]
-            if opts.fsync and opts.deferred is None:
-                os.fsync(fd)
-        finally:
-            os.close(fd)
-        _commit(tmp, final, opts)
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+            try:
+                view = memoryview(data)
+                while view:
+                    n = os.write(fd, view)
+                    view = view[n:]
+                if opts.fsync and opts.deferred is None:
+                    os.fsync(fd)
+            finally:
+                os.close(fd)
+            _commit(tmp, final, opts)
+        except OSError as e:
+            raise _write_error(e, final) from None
     except BaseException:
         with contextlib.suppress(OSError):
             tmp.unlink()
@@ -298,38 +378,81 @@ def write_files(
     final: str | os.PathLike[str],
     files: Mapping[str, bytes],
     opts: WriteOptions = WriteOptions(),
+    *,
+    stale: str | None = None,
 ) -> None:
-    """Write a main file and its side files (a .gltf's .bin, an .obj's .mtl), each
-    atomically; side files (names relative to ``final``'s folder) first, the main file
-    last, so a complete main file always finds complete side files."""
+    """Write a main file and its side files (a .gltf's buffers, an .obj's .mtl), replaced
+    as a unit as far as a reader can tell: side files (names relative to ``final``'s
+    folder) first, the main file renamed last, so a complete main file always finds
+    complete side files. When the side files are named by their content
+    (:func:`content_name`), an old main file never sees a new side file either: ``stale``
+    (a regular expression on names in the folder) then says which side files the previous
+    version left, removed once the new main file is in place (those it names are kept)."""
     final = Path(final)
     side = dataclasses.replace(opts, overwrite=True, sync_folder=False)
     for name, data in files.items():
         if name != final.name:
             write_bytes(final.parent / name, data, side)
     write_bytes(final, files[final.name], opts)
+    if stale is None:
+        return
+    keep = set(files)
+    pattern = re.compile(stale)
+
+    def remove_stale() -> None:
+        try:
+            names = os.listdir(final.parent)
+        except OSError:
+            return
+        for name in names:
+            if name not in keep and pattern.fullmatch(name):
+                with contextlib.suppress(OSError):
+                    os.unlink(final.parent / name)
+
+    if opts.deferred is not None:
+        opts.deferred.after(remove_stale)
+    else:
+        remove_stale()
 
 
-def remove_stale_temporaries(folder: str | os.PathLike[str], final_name: str | None = None) -> int:
+def _scan_temporaries(folder: str | os.PathLike[str]) -> list[tuple[os.DirEntry[str], Any]]:
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return []
+    out = []
+    for entry in entries:
+        m = _TEMP_RE.match(entry.name)
+        if m is not None:
+            out.append((entry, m))
+    return out
+
+
+def remove_stale_temporaries(folder: str | os.PathLike[str]) -> int:
     """Delete the temporary files in ``folder`` that processes of this host left when they
-    died (of any output, or only of ``final_name``). Returns how many were removed.
+    died. Returns how many were removed.
 
     Files of running processes (another batch writing the same folder now) and of other
     hosts (a shared file system) are left alone. One scan of the folder: a batch calls it
     once per output folder, not once per file.
     """
     removed = 0
-    try:
-        entries = list(os.scandir(folder))
-    except OSError:
-        return 0
-    for entry in entries:
-        m = _TEMP_RE.match(entry.name)
-        if m is None or m["host"] != _HOST:
+    for entry, m in _scan_temporaries(folder):
+        if m["host"] != _HOST or _pid_alive(int(m["pid"])):
             continue
-        if final_name is not None and m["final"] != final_name:
-            continue
-        if _pid_alive(int(m["pid"])):
+        with contextlib.suppress(OSError):
+            os.unlink(entry.path)
+            removed += 1
+    return removed
+
+
+def remove_run_temporaries(folder: str | os.PathLike[str], run: str) -> int:
+    """Delete the temporary files in ``folder`` of run ``run`` (on any host): what its
+    workers left when they were killed mid-file. Only once the run's processes are done.
+    Returns how many were removed."""
+    removed = 0
+    for entry, m in _scan_temporaries(folder):
+        if m["run"] != run:
             continue
         with contextlib.suppress(OSError):
             os.unlink(entry.path)

@@ -599,8 +599,9 @@ def _write_glb(asset: Asset, path: Path, opts: atomic.WriteOptions) -> None:
 
 
 def _write_gltf(asset: Asset, path: Path, opts: atomic.WriteOptions) -> None:
-    """A .gltf and one ``<stem>.bin`` beside it (trimesh's generic buffer and image names
-    would collide between outputs sharing a folder)."""
+    """A .gltf and one ``<stem>.<content hash>.bin`` beside it (trimesh's generic buffer and
+    image names would collide between outputs sharing a folder; a content name lets the pair
+    be replaced as a unit, see :func:`xformtree.io.atomic.write_files`)."""
     from trimesh.exchange.gltf import export_gltf
 
     scene, normals = _trimesh_scene(asset)
@@ -608,7 +609,10 @@ def _write_gltf(asset: Asset, path: Path, opts: atomic.WriteOptions) -> None:
     doc = json.loads(files.pop("model.gltf"))
     renames: dict[str, str] = {}
     for old in sorted(files):
-        new = f"{path.stem}.bin" if old == "gltf_buffer.bin" else f"{path.stem}_{old}"
+        if old == "gltf_buffer.bin":
+            new = atomic.content_name(path.stem, bytes(files[old]), ".bin")
+        else:
+            new = f"{path.stem}_{old}"
         renames[old] = new
     for key in ("buffers", "images"):
         for item in doc.get(key, []):
@@ -616,7 +620,8 @@ def _write_gltf(asset: Asset, path: Path, opts: atomic.WriteOptions) -> None:
                 item["uri"] = renames[item["uri"]]
     out = {renames[k]: bytes(v) for k, v in files.items()}
     out[path.name] = json.dumps(doc, separators=(",", ":")).encode()
-    atomic.write_files(path, out, opts)
+    stale = re.escape(path.stem) + r"\.[0-9a-f]{16}\.bin"
+    atomic.write_files(path, out, opts, stale=stale)
 
 
 def _write_obj(asset: Asset, path: Path, opts: atomic.WriteOptions) -> None:

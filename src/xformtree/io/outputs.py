@@ -1,0 +1,155 @@
+"""Where outputs may go: the one output policy every writing job (batch, apply, convert,
+plot) calls before it writes anything.
+
+- An output never replaces a file the job reads (scene, meshes, layers, references), with
+  or without overwrite, through any alias: existing files are compared by identity
+  (``st_dev``, ``st_ino``: symlinks, hard links and ``..`` included), others by real path.
+- An existing output is refused unless ``overwrite``; ``skip_existing`` keeps it.
+- No output is written through a symbolically linked folder below the output root (that
+  would put files outside the folder the user named).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+from ..errors import XformtreeError
+
+__all__ = [
+    "ReadFiles",
+    "check_outputs",
+    "existing_outputs",
+    "refuse_linked_folders",
+    "refuse_reads",
+    "scene_files",
+]
+
+PathLike = str | os.PathLike[str]
+
+
+def _key(path: PathLike) -> tuple[Any, ...]:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return ("path", os.path.realpath(path))
+    return ("id", st.st_dev, st.st_ino)
+
+
+class ReadFiles:
+    """The files a job reads, to be recognised through any alias (see the module text)."""
+
+    def __init__(self, paths: Iterable[PathLike] = ()) -> None:
+        self._keys: dict[tuple[Any, ...], str] = {}
+        self.add(paths)
+
+    def add(self, paths: Iterable[PathLike]) -> None:
+        for p in paths:
+            self._keys.setdefault(_key(p), os.fspath(p))
+            if os.path.exists(p):  # also by real path: a name that a later write could create
+                self._keys.setdefault(("path", os.path.realpath(p)), os.fspath(p))
+
+    def which(self, path: PathLike) -> str | None:
+        """The read file that ``path`` is (by identity or real path), else None."""
+        hit = self._keys.get(_key(path))
+        if hit is None:
+            hit = self._keys.get(("path", os.path.realpath(path)))
+        return hit
+
+    def __len__(self) -> int:
+        return len(self._keys)
+
+
+def scene_files(scene: Any) -> list[str]:
+    """Every file ``scene`` was read from: the scene file, its mesh files (with the .mtl and
+    .bin beside them) and a USD stage's used layers."""
+    method = getattr(scene, "input_files", None)
+    if callable(method):
+        return list(method())
+    names: list[str] = [scene.source] if getattr(scene, "source", None) else []
+    stage = getattr(scene, "stage", None)
+    if stage is not None:
+        names += [layer.realPath for layer in stage.GetUsedLayers() if layer.realPath]
+    meshes = {f.mesh for f in scene.frames if getattr(f, "mesh", None)}
+    for mesh in sorted(m for m in meshes if os.path.isfile(m)):  # not USD Mesh prims
+        stem = Path(mesh).with_suffix("")
+        names += [mesh, f"{stem}.mtl", f"{stem}.bin"]
+    return names
+
+
+def refuse_reads(outputs: Iterable[PathLike], reads: ReadFiles) -> None:
+    """XformtreeError if an output is a file the job reads (whatever the flags)."""
+    if not len(reads):
+        return
+    for out in outputs:
+        src = reads.which(out)
+        if src is not None:
+            raise XformtreeError(
+                f"this output is an input ({src}): xformtree never overwrites its inputs "
+                "(choose another output)",
+                file=os.fspath(out),
+            )
+
+
+def refuse_linked_folders(root: PathLike, outputs: Iterable[PathLike]) -> None:
+    """XformtreeError naming the first folder strictly below ``root`` on the way to an
+    output that is a symbolic link (``root`` itself may be one: the user named it)."""
+    base = Path(os.path.abspath(root))
+    checked: set[Path] = set()
+    for out in outputs:
+        folder = Path(os.path.abspath(out)).parent
+        try:
+            rel = folder.relative_to(base)
+        except ValueError:
+            continue
+        cur = base
+        for part in rel.parts:
+            cur = cur / part
+            if cur in checked:
+                continue
+            checked.add(cur)
+            if os.path.islink(cur):
+                raise XformtreeError(
+                    f"this output folder is a symbolic link (to {os.readlink(cur)}): outputs "
+                    "are never written through a linked folder below the output folder",
+                    file=str(cur),
+                )
+
+
+def existing_outputs(
+    outputs: Sequence[PathLike], *, overwrite: bool = False, skip_existing: bool = False
+) -> set[str]:
+    """The outputs that exist now (a dangling symlink counts). XformtreeError if there are
+    any and neither ``overwrite`` (replace them) nor ``skip_existing`` (keep them)."""
+    if overwrite and skip_existing:
+        raise XformtreeError("overwrite and skip_existing exclude each other")
+    names = [os.fspath(p) for p in outputs]
+    existing = {p for p in names if os.path.lexists(p)}
+    if existing and not (overwrite or skip_existing):
+        first = next(p for p in names if p in existing)
+        more = f" and {len(existing) - 1} more" if len(existing) > 1 else ""
+        raise XformtreeError(
+            f"output exists{more} (use --overwrite to replace or --skip-existing to keep)",
+            file=first,
+        )
+    return existing
+
+
+def check_outputs(
+    outputs: Sequence[PathLike],
+    *,
+    reads: ReadFiles | Iterable[PathLike] = (),
+    overwrite: bool = False,
+    skip_existing: bool = False,
+    root: PathLike | None = None,
+) -> set[str]:
+    """The whole policy before a job writes: no output is a read file, none goes through a
+    linked folder below ``root``, existing ones need ``overwrite`` or ``skip_existing``.
+    Returns the outputs that exist (to keep, with ``skip_existing``)."""
+    rf = reads if isinstance(reads, ReadFiles) else ReadFiles(reads)
+    refuse_reads(outputs, rf)
+    if root is not None:
+        refuse_linked_folders(root, outputs)
+    return existing_outputs(outputs, overwrite=overwrite, skip_existing=skip_existing)
