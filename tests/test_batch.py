@@ -455,8 +455,8 @@ def test_outputs_are_flushed_in_groups_before_their_rename(assets, tmp_path, mon
     group, not one fsync per file) while no final name exists yet, then renamed."""
     from xformtree.jobs import batch as lib
 
-    monkeypatch.setattr(lib, "GROUP_FILES", 3)
-    monkeypatch.setattr(lib, "GROUP_SECONDS", 1e9)
+    monkeypatch.setattr(lib.work, "GROUP_FILES", 3)
+    monkeypatch.setattr(lib.work, "GROUP_SECONDS", 1e9)
     out = tmp_path / "out"
     calls: list[list[Path]] = []
     real_sync = atomic.sync_files

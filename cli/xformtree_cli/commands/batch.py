@@ -219,6 +219,7 @@ def batch(
         overwrite=overwrite,
         skip_existing=skip_existing,
         fsync=not no_fsync,
+        report=report_path,
     )
     if dry_run:
         results = lib.dry_run(plan)
@@ -226,12 +227,14 @@ def batch(
             if r.status == "failed":
                 error(r.error or r.input)
             else:
-                click.echo(f"{r.status}\t{r.input}\t{r.output}")
+                click.echo(f"{r.status}\t{_shown(r.input)}\t{_shown(r.output or r.note or '')}")
     else:
         show = progress if progress is not None else sys.stderr.isatty()
         bar = _Progress(len(plan.tasks)) if show else None
         for r in plan.failed:
             error(r.error or r.input)
+        for r in plan.skipped:
+            warn(f"{r.input}: {r.note}")
         results = lib.run_batch(
             plan,
             jobs=jobs,
@@ -242,10 +245,8 @@ def batch(
         if bar is not None:
             bar.close()
     if report_path:
-        from xformtree.io import atomic
-
         doc = lib.report_document(results, transform, outdir, executor=executor)
-        atomic.write_bytes(report_path, _format.json_document(doc).encode())
+        lib.write_report(plan, _format.json_document(doc).encode())
     counts = {s: sum(r.status == s for r in results) for s in ("ok", "skipped", "failed")}
     if not dry_run:
         click.echo(
@@ -254,6 +255,23 @@ def batch(
             err=True,
         )
     return 1 if counts["failed"] else 0
+
+
+def _shown(name: str) -> str:
+    """A path for a tab-separated line: backslashes, tabs, newlines and other control
+    characters escaped (``\\t``, ``\\n``, ``\\x1b``), so each entry stays one line of
+    three fields."""
+    out = []
+    for ch in name:
+        if ch == "\\":
+            out.append("\\\\")
+        elif ch in "\t\n\r":
+            out.append({"\t": "\\t", "\n": "\\n", "\r": "\\r"}[ch])
+        elif not ch.isprintable():
+            out.append(f"\\x{ord(ch):02x}" if ord(ch) < 256 else f"\\u{ord(ch):04x}")
+        else:
+            out.append(ch)
+    return "".join(out)
 
 
 def _rotation(

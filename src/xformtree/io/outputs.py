@@ -11,10 +11,14 @@ plot) calls before it writes anything.
 
 from __future__ import annotations
 
+import json
 import os
+import stat
+import struct
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
+from urllib.parse import unquote
 
 from ..errors import XformtreeError
 
@@ -22,9 +26,11 @@ __all__ = [
     "ReadFiles",
     "check_outputs",
     "existing_outputs",
+    "output_complete",
     "refuse_linked_folders",
     "refuse_reads",
     "scene_files",
+    "side_files",
 ]
 
 PathLike = str | os.PathLike[str]
@@ -153,3 +159,72 @@ def check_outputs(
     if root is not None:
         refuse_linked_folders(root, outputs)
     return existing_outputs(outputs, overwrite=overwrite, skip_existing=skip_existing)
+
+
+def _gltf_uris(path: PathLike) -> list[tuple[str, int | None]] | None:
+    """(file name, byteLength or None) of a .gltf's external buffers and images; None if
+    the file is not readable JSON."""
+    try:
+        with open(path, "rb") as fh:
+            doc = json.loads(fh.read())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(doc, dict):
+        return None
+    out: list[tuple[str, int | None]] = []
+    for key in ("buffers", "images"):
+        items = doc.get(key)
+        for item in items if isinstance(items, list) else []:
+            uri = item.get("uri") if isinstance(item, dict) else None
+            if isinstance(uri, str) and uri and not uri.startswith("data:") and "://" not in uri:
+                size = item.get("byteLength") if key == "buffers" else None
+                out.append((unquote(uri), size if isinstance(size, int) else None))
+    return out
+
+
+def side_files(path: PathLike) -> list[str]:
+    """The files a mesh file refers to and a reader opens with it: a .gltf's external
+    buffers and images, an .obj's ``<stem>.mtl``."""
+    p = Path(path)
+    ext = p.suffix.lower()
+    if ext == ".gltf":
+        return [str(p.parent / uri) for uri, _ in _gltf_uris(p) or []]
+    if ext == ".obj":
+        return [str(p.with_suffix(".mtl"))]
+    return []
+
+
+def output_complete(path: PathLike) -> bool:
+    """Whether an existing output is whole, so that keeping it is right: a non-empty
+    regular file; a .glb whose header length is its size; a .gltf whose external buffers
+    exist and are at least as long as it says (a pair written half-way is redone)."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return False
+    if not stat.S_ISREG(st.st_mode) or st.st_size == 0:
+        return False
+    ext = Path(path).suffix.lower()
+    if ext == ".glb":
+        try:
+            with open(path, "rb") as fh:
+                head = fh.read(12)
+        except OSError:
+            return False
+        return (
+            len(head) == 12
+            and head[:4] == b"glTF"
+            and struct.unpack("<I", head[8:])[0] == (st.st_size)
+        )
+    if ext == ".gltf":
+        uris = _gltf_uris(path)
+        if uris is None:
+            return False
+        for uri, size in uris:
+            try:
+                have = os.stat(Path(path).parent / uri).st_size
+            except OSError:
+                return False
+            if size is not None and have < size:
+                return False
+    return True

@@ -20,6 +20,8 @@ temporaries stay in cache) as one matrix product per block on rows of four verti
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -27,9 +29,13 @@ from ..errors import XformtreeError
 from ..transform.affine import check_affine, normal_matrix, singular
 from .formats import Mesh
 
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
 __all__ = [
     "bake",
     "check_bakeable",
+    "check_float32_result",
     "reverse_winding",
     "reversed_corner_order",
     "transform_normals_fast",
@@ -187,3 +193,40 @@ def bake(mesh: Mesh, matrix: ArrayLike) -> Mesh:
     if det < 0:
         baked = reverse_winding(baked)
     return baked
+
+
+def _extent(meshes: Sequence[Mesh], dtype: type) -> float:
+    """The largest side of the meshes' joint bounding box, from vertices cast to ``dtype``."""
+    lo = hi = None
+    for m in meshes:
+        if m.n_vertices:
+            v = np.asarray(m.vertices).astype(dtype, copy=False)
+            vlo, vhi = v.min(axis=0), v.max(axis=0)
+            lo = vlo if lo is None else np.minimum(lo, vlo)
+            hi = vhi if hi is None else np.maximum(hi, vhi)
+    if lo is None or hi is None:
+        return 0.0
+    return float(np.max(hi.astype(np.float64) - lo.astype(np.float64)))
+
+
+def check_float32_result(before: Sequence[Mesh], after: Sequence[Mesh]) -> None:
+    """XformtreeError unless baked meshes survive the 32-bit floats mesh files store:
+    every coordinate finite and within float32 range (no inf vertices), and the geometry
+    not collapsed (the input had an extent, the output's float32 vertices have none: all
+    extents 0 or below float32's smallest normal number)."""
+    big = np.finfo(np.float32).max
+    for m in after:
+        if m.n_vertices:
+            top = float(np.max(np.abs(m.vertices))) if np.isfinite(m.vertices).all() else np.inf
+            if not top <= big:
+                raise XformtreeError(
+                    f"the transformed vertices overflow 32-bit floats (largest coordinate "
+                    f"{top:.3g}, the limit is {big:.3g}): the output would hold inf vertices"
+                )
+    had = _extent(before, np.float64)
+    has = _extent(after, np.float32)
+    if had > 0 and not has > np.finfo(np.float32).tiny:
+        raise XformtreeError(
+            f"the transform collapses the geometry to a point in 32-bit floats (extent {had:.3g} "
+            f"becomes {has:.3g}): the output would have no shape"
+        )
