@@ -54,7 +54,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import XformtreeError, XformtreeWarning
-from ..io import atomic
+from ..io import atomic, outputs
 from ..scene.model import Frame, Scene, refuse_missing_meshes
 from ..transform import affine
 
@@ -200,47 +200,6 @@ def _single_path(out: str, fmt: str, scene_source: str | None) -> Path:
 
 # --------------------------------------------------------------------------------------------
 # inputs
-
-
-def _file_id(path: str | os.PathLike[str]) -> tuple[int, int] | None:
-    try:
-        st = os.stat(path)
-    except OSError:
-        return None
-    return (st.st_dev, st.st_ino)
-
-
-def _input_files(scene: Scene, mesh_files: Sequence[str]) -> dict[tuple[int, int], str]:
-    """(device, inode) -> name of every file the scene was read from: the scene file, a
-    USD stage's layers, the mesh files and the side files beside them (.mtl, .bin)."""
-    names: list[str] = []
-    if scene.source:
-        names.append(scene.source)
-    stage = getattr(scene, "stage", None)
-    if stage is not None:
-        names += [layer.realPath for layer in stage.GetUsedLayers() if layer.realPath]
-    for m in mesh_files:
-        names.append(m)
-        stem = Path(m).with_suffix("")
-        names += [f"{stem}.mtl", f"{stem}.bin"]
-    ids: dict[tuple[int, int], str] = {}
-    for n in names:
-        fid = _file_id(n)
-        if fid is not None:
-            ids.setdefault(fid, n)
-    return ids
-
-
-def _refuse_inputs(outputs: Sequence[tuple[Path, str]], inputs: dict[tuple[int, int], str]) -> None:
-    for out, fmt in outputs:
-        for p in [out] + [out.with_suffix(s) for s in _SIDE_FILES.get(fmt, ())]:
-            fid = _file_id(p)
-            if fid is not None and fid in inputs:
-                raise XformtreeError(
-                    f"this output is the input {inputs[fid]}: apply never overwrites its "
-                    "inputs (choose another output)",
-                    file=str(p),
-                )
 
 
 def _frame_error(scene: Scene, frame: Frame, message: str) -> XformtreeError:
@@ -474,19 +433,17 @@ def apply_scene(
         for i in with_mesh:
             f_fmt = fmt or source.native_format(frames[i])
             plan.append((folder / f"{frames[i].path.lstrip('/')}.{f_fmt}", f_fmt))
-    mesh_files = sorted({f.mesh for f in frames if f.mesh is not None and not source.is_prim(f)})
-    _refuse_inputs(plan, _input_files(scene, mesh_files))
+    side = [p.with_suffix(s) for p, f in plan for s in _SIDE_FILES.get(f, ())]
+    outputs.refuse_reads([p for p, _ in plan] + side, outputs.ReadFiles(outputs.scene_files(scene)))
+    if not single:
+        outputs.refuse_linked_folders(out_s, [p for p, _ in plan])
     for p, _ in plan:
         if p.is_dir():
             raise XformtreeError("this output is a folder: expected a file name", file=str(p))
-    existing = {p for p, _ in plan if os.path.lexists(p)}
-    if existing and not (overwrite or skip_existing):
-        first = next(p for p, _ in plan if p in existing)
-        more = f" and {len(existing) - 1} more" if len(existing) > 1 else ""
-        raise XformtreeError(
-            f"output exists{more} (use --overwrite to replace or --skip-existing to keep)",
-            file=str(first),
-        )
+    found = outputs.existing_outputs(
+        [p for p, _ in plan], overwrite=overwrite, skip_existing=skip_existing
+    )
+    existing = {Path(p) for p in found}
     mats = None
     if not keep_hierarchy:
         mats = _bake_matrices(scene, time, frame)

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import XformtreeError
-from ..io import atomic
+from ..io import atomic, outputs
 from ..io.usd.write import USD_EXTENSIONS, PrototypeInfo
 from ..io.yaml.write import YAML_EXTENSIONS
 from ..scene.model import Scene, refuse_missing_meshes
@@ -70,38 +70,17 @@ def output_kind(out: str | os.PathLike[str]) -> str:
     )
 
 
-def _same_file(a: Path, b: Path) -> bool:
-    try:
-        if a.exists() and b.exists():
-            return os.path.samefile(a, b)
-    except OSError:
-        pass
-    return os.path.realpath(a) == os.path.realpath(b)
-
-
 def _check_paths(src: Path, out: Path, overwrite: bool, skip_existing: bool) -> bool:
     """Validate SCENE and OUT; False when OUT exists and is to be kept."""
     if overwrite and skip_existing:
         raise XformtreeError("overwrite and skip_existing exclude each other")
     if not src.exists():
         raise XformtreeError("no such file", file=str(src))
-    if _same_file(src, out):
-        raise XformtreeError(
-            f"OUT is the input scene {src}: convert never overwrites its input "
-            "(choose another output file)",
-            file=str(out),
-        )
+    outputs.refuse_reads([out], outputs.ReadFiles([src]))
     if out.is_dir():
         raise XformtreeError("OUT is a folder: expected a file name", file=str(out))
-    if out.exists() or out.is_symlink():
-        if skip_existing:
-            return False
-        if not overwrite:
-            raise XformtreeError(
-                "output exists (use --overwrite to replace it, or --skip-existing to keep it)",
-                file=str(out),
-            )
-    return True
+    found = outputs.existing_outputs([out], overwrite=overwrite, skip_existing=skip_existing)
+    return not (found and skip_existing)
 
 
 def _yaml_prototypes(src: Path) -> dict[str, PrototypeInfo]:
@@ -164,6 +143,7 @@ def convert(
             file=str(src),
         )
     scene = load(src)
+    outputs.refuse_reads([out], outputs.ReadFiles(outputs.scene_files(scene)))
     refuse_missing_meshes(scene, "convert writes every mesh")
     result.warnings.extend(_finding_warnings(scene))
     protos: Mapping[str, PrototypeInfo] = (

@@ -451,7 +451,11 @@ def _import_matplotlib() -> Any:
     return matplotlib
 
 
-def _check_output(output: str | os.PathLike[str], allowed: Sequence[str]) -> tuple[Path, str]:
+def _check_output(
+    scene: Scene, output: str | os.PathLike[str], allowed: Sequence[str]
+) -> tuple[Path, str]:
+    from ..io import outputs
+
     out = Path(output)
     ext = out.suffix.lower().lstrip(".")
     if ext not in allowed:
@@ -466,6 +470,7 @@ def _check_output(output: str | os.PathLike[str], allowed: Sequence[str]) -> tup
         raise XformtreeError(f"output folder {what}", file=str(folder))
     if out.is_dir():
         raise XformtreeError("output is a folder, not a file", file=str(out))
+    outputs.refuse_reads([out], outputs.ReadFiles(outputs.scene_files(scene)))
     return out, ext
 
 
@@ -740,7 +745,7 @@ def plot_scene(
     in pixels. A shown frame's mesh file that does not exist is an error unless
     ``meshes="none"``.
     """
-    out, ext = _check_output(output, FORMATS)
+    out, ext = _check_output(scene, output, FORMATS)
     _check_length(axes_length)
     content, rot, caption = _prepare(scene, view, meshes, frames, size)
     geom = _geometry(content, time)
@@ -773,7 +778,7 @@ def animate_scene(
     """Write an animated GIF of ``scene`` at each of ``times`` (default: 48 times evenly
     over the scene's keyframes), ``fps`` pictures per second, one camera for all of them.
     Needs Pillow (matplotlib's PillowWriter). Other arguments as :func:`plot_scene`."""
-    out, _ = _check_output(output, ("gif",))
+    out, _ = _check_output(scene, output, ("gif",))
     _check_length(axes_length)
     if not (math.isfinite(fps) and 0 < fps <= 100):
         raise XformtreeError(f"fps {fps!r}: expected a number in (0, 100]")
