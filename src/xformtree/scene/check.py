@@ -25,20 +25,21 @@ else the frame's (for USD: the stage file and the prim path).
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Iterator
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..errors import XformtreeError, location_text
+from ..errors import XformtreeError
+from .model import Finding
 
 if TYPE_CHECKING:
     from ..transform.ops import Op
     from .model import Scene
 
-__all__ = ["GIMBAL_DEG", "ORTHONORMAL_TOL", "CheckFinding", "check_scene", "check_loaded"]
+__all__ = ["GIMBAL_DEG", "ORTHONORMAL_TOL", "check_scene", "check_loaded"]
 
 #: How close (degrees) the middle angle of a rotate / euler input may come to its singular
 #: value before ``check`` warns about gimbal lock.
@@ -61,37 +62,19 @@ ERROR_CODES = frozenset(
 )
 
 
-@dataclass(frozen=True)
-class CheckFinding:
-    """One finding: ``severity`` "error" or "warning", a short ``code``, a message, and
-    where (the frame path and the authored file:line:col, as far as known)."""
-
-    severity: str
-    code: str
-    message: str
-    frame: str | None = None
-    file: str | None = None
-    line: int | None = None
-    col: int | None = None
-
-    def location(self) -> str:
-        """``FILE:LINE:COL`` (or as much as is known; the frame path without a file)."""
-        return location_text(self.file, self.line, self.col, self.frame or "")
-
-    def as_dict(self) -> dict[str, Any]:
-        return {
-            "severity": self.severity,
-            "code": self.code,
-            "message": self.message,
-            "frame": self.frame,
-            "location": self.location() or None,
-            "file": self.file,
-            "line": self.line,
-            "col": self.col,
-        }
+def _finding(
+    severity: str,
+    code: str,
+    message: str,
+    frame: str | None = None,
+    file: str | None = None,
+    line: int | None = None,
+    col: int | None = None,
+) -> Finding:
+    return Finding(code, message, frame, file, line, col, severity)
 
 
-def check_scene(path: str | os.PathLike[str], time: float | None = None) -> list[CheckFinding]:
+def check_scene(path: str | os.PathLike[str], time: float | None = None) -> list[Finding]:
     """Load ``path`` and validate it; a load failure is one error at its location."""
     from .. import load
 
@@ -99,7 +82,7 @@ def check_scene(path: str | os.PathLike[str], time: float | None = None) -> list
         scene = load(path)
     except XformtreeError as e:
         return [
-            CheckFinding(
+            _finding(
                 "error",
                 "load",
                 e.message,
@@ -111,16 +94,16 @@ def check_scene(path: str | os.PathLike[str], time: float | None = None) -> list
         ]
     except OSError as e:
         where = e.filename if getattr(e, "filename", None) else str(path)
-        return [CheckFinding("error", "load", e.strerror or str(e), file=str(where))]
+        return [_finding("error", "load", e.strerror or str(e), file=str(where))]
     return check_loaded(scene, time)
 
 
-def check_loaded(scene: Scene, time: float | None = None) -> list[CheckFinding]:
+def check_loaded(scene: Scene, time: float | None = None) -> list[Finding]:
     """Validate a loaded scene (see the module docstring); findings sorted by location."""
-    found: list[CheckFinding] = []
+    found: list[Finding] = []
     for f in scene.findings:
         severity = "error" if f.code in ERROR_CODES else "warning"
-        found.append(CheckFinding(severity, f.code, f.message, f.frame, f.file, f.line, f.col))
+        found.append(dataclasses.replace(f, severity=severity))
     for frame in scene.frames:
         usd = frame.form == "usd"
         loc = (scene.source, None, None) if usd else _loc(frame.source)
@@ -131,13 +114,13 @@ def check_loaded(scene: Scene, time: float | None = None) -> list[CheckFinding]:
                 continue  # a USD entry that adds nothing (reset, missing, no value)
             where = _loc(op.source) if op.source else loc
             for severity, code, message in _check_op(op):
-                found.append(CheckFinding(severity, code, message, frame.path, *where))
+                found.append(_finding(severity, code, message, frame.path, *where))
         if usd:
             for severity, code, message in _check_usd_frame(frame):
-                found.append(CheckFinding(severity, code, message, frame.path, *loc))
+                found.append(_finding(severity, code, message, frame.path, *loc))
         if frame.track is not None and frame.track.scale is not None:
             for severity, code, message in _check_scale(np.asarray(frame.track.scale), "keyed "):
-                found.append(CheckFinding(severity, code, message, frame.path, *loc))
+                found.append(_finding(severity, code, message, frame.path, *loc))
     found += _check_matrices(scene, time)
     return _dedupe(found)
 
@@ -335,21 +318,21 @@ def _check_usd_frame(frame: Any) -> list[tuple[str, str, str]]:
     return out
 
 
-def _check_matrices(scene: Scene, time: float | None) -> list[CheckFinding]:
+def _check_matrices(scene: Scene, time: float | None) -> list[Finding]:
     """Non-finite local or world matrices (overflow down the chain)."""
-    out: list[CheckFinding] = []
+    out: list[Finding] = []
     try:
         local = np.asarray(scene.local(time))
         world = np.asarray(scene.world(time))
     except XformtreeError as e:
-        return [CheckFinding("error", "undefined", e.message, None, e.file, e.line, e.col)]
+        return [_finding("error", "undefined", e.message, None, e.file, e.line, e.col)]
     with np.errstate(all="ignore"):
         bad_local = ~np.isfinite(local).all(axis=(-2, -1))
         bad_world = ~np.isfinite(world).all(axis=(-2, -1)) & ~bad_local
     frames = scene.frames
     for i in np.flatnonzero(bad_local).tolist():
         out.append(
-            CheckFinding(
+            _finding(
                 "error",
                 "non-finite",
                 "local matrix is not finite",
@@ -362,7 +345,7 @@ def _check_matrices(scene: Scene, time: float | None) -> list[CheckFinding]:
         i = int(first_world[0])
         more = f" (and {first_world.size - 1} frames below)" if first_world.size > 1 else ""
         out.append(
-            CheckFinding(
+            _finding(
                 "error",
                 "non-finite",
                 f"world matrix is not finite (the product of the chain overflows){more}",
@@ -373,10 +356,10 @@ def _check_matrices(scene: Scene, time: float | None) -> list[CheckFinding]:
     return out
 
 
-def _dedupe(found: list[CheckFinding]) -> list[CheckFinding]:
+def _dedupe(found: list[Finding]) -> list[Finding]:
     """One finding per (severity, code, location, message): an op shared by instances of
     one prototype is reported once, naming the first frame and how many more."""
-    groups: dict[tuple[Any, ...], list[CheckFinding]] = {}
+    groups: dict[tuple[Any, ...], list[Finding]] = {}
     for f in found:
         # Without a line (USD: the stage file only), findings of different frames differ.
         who = f.frame if f.line is None else None
@@ -385,7 +368,7 @@ def _dedupe(found: list[CheckFinding]) -> list[CheckFinding]:
     for fs in groups.values():
         f = fs[0]
         if len(fs) > 1 and f.file is not None:
-            f = CheckFinding(
+            f = _finding(
                 f.severity,
                 f.code,
                 f"{f.message} (and {len(fs) - 1} more frames instancing it)",

@@ -40,7 +40,9 @@ _CACHE_SIZE = 2  # times whose locals / worlds are kept (each N x 128 bytes)
 class Finding:
     """Something legal but worth saying at load time, or a problem for ``check``.
 
-    ``code`` is a stable identifier ("missing-mesh", "non-unit-quaternion", …).
+    ``code`` is a stable identifier ("missing-mesh", "non-unit-quaternion", …); where: the
+    frame path and the authored file:line:col, as far as known. ``severity`` is "warning"
+    or "error" (``check`` decides it for what readers report).
     """
 
     code: str
@@ -49,10 +51,23 @@ class Finding:
     file: str | None = None
     line: int | None = None
     col: int | None = None
+    severity: str = "warning"
 
     def location(self) -> str:
         """``FILE:LINE:COL`` (or as much of it as is known), else the frame path, else ""."""
         return location_text(self.file, self.line, self.col, self.frame or "")
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "severity": self.severity,
+            "code": self.code,
+            "message": self.message,
+            "frame": self.frame,
+            "location": self.location() or None,
+            "file": self.file,
+            "line": self.line,
+            "col": self.col,
+        }
 
 
 @dataclass
