@@ -109,16 +109,22 @@ Up axis Y -> Z is +90 degrees about X. The matrix of each file is in the
 report.
 
 Every output is written atomically (temporary file beside it, then rename), inputs are
-never written, an existing output is refused unless --overwrite or --skip-existing. A file
-that fails is reported and the others go on; the exit status is 1 if any failed.
+never written, an existing output is refused unless --overwrite or --skip-existing
+(which keeps only complete outputs: a .gltf missing its buffer is written again), no
+output goes through a linked folder below OUTDIR. The --report file is an output too:
+never an input or an output of the run, never an existing file without --overwrite.
+Every input gets its output or a report entry saying why not. A file that fails (also a
+result that overflows 32-bit floats or collapses to a point) is reported and the others
+go on; the exit status is 1 if any failed.
 
 Outputs are made durable in groups (up to 32 files or half a second per process): the
 group's temporaries are flushed to the disk together, then renamed, then their folders
 flushed. So a final name only ever holds a complete file, even after a kill or a power
 loss; a run killed mid-way leaves only complete outputs (and hidden temporaries that the
-next run deletes), and rerunning it with --skip-existing does the rest. When the command
-returns, every output it reports written is on the disk. --no-fsync skips the flushes:
-still complete files after a kill, not after a power loss.
+next run deletes; those of workers killed during a run are deleted at its end), and
+rerunning it with --skip-existing does the rest. When the command returns, every output
+it reports written is on the disk. --no-fsync skips the flushes: still complete files
+after a kill, not after a power loss.
 --executor dask runs the same per-file work on a Dask cluster whose workers see the same
 input and output paths (a shared file system); -j is then ignored.
 

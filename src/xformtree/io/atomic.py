@@ -48,6 +48,7 @@ __all__ = [
     "DeferredCommits",
     "OutputExists",
     "content_name",
+    "exists_error",
     "WriteOptions",
     "atomic_path",
     "check_writable_folder",
@@ -114,7 +115,8 @@ class OutputExists(XformtreeError):
     """The output appeared (another process wrote it) and was not to be replaced."""
 
 
-def _exists_error(final: Path) -> OutputExists:
+def exists_error(final: str | os.PathLike[str]) -> OutputExists:
+    """The error for an output that exists and is not to be replaced."""
     return OutputExists("output exists (use --overwrite or --skip-existing)", file=str(final))
 
 
@@ -336,12 +338,12 @@ def _rename(tmp: Path, final: Path, overwrite: bool) -> None:
         try:
             os.link(tmp, final)
         except FileExistsError:
-            raise _exists_error(final) from None
+            raise exists_error(final) from None
         except OSError as e:  # file systems without hard links
             if e.errno not in (errno.EPERM, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EXDEV):
                 raise
             if final.exists():
-                raise _exists_error(final) from None
+                raise exists_error(final) from None
             os.replace(tmp, final)
         else:
             tmp.unlink()

@@ -125,10 +125,15 @@ def refuse_linked_folders(root: PathLike, outputs: Iterable[PathLike]) -> None:
 
 
 def existing_outputs(
-    outputs: Sequence[PathLike], *, overwrite: bool = False, skip_existing: bool = False
+    outputs: Sequence[PathLike],
+    *,
+    overwrite: bool = False,
+    skip_existing: bool = False,
+    what: str = "output",
 ) -> set[str]:
     """The outputs that exist now (a dangling symlink counts). XformtreeError if there are
-    any and neither ``overwrite`` (replace them) nor ``skip_existing`` (keep them)."""
+    any and neither ``overwrite`` (replace them) nor ``skip_existing`` (keep them);
+    ``what`` names them in the message."""
     if overwrite and skip_existing:
         raise XformtreeError("overwrite and skip_existing exclude each other")
     names = [os.fspath(p) for p in outputs]
@@ -137,7 +142,7 @@ def existing_outputs(
         first = next(p for p in names if p in existing)
         more = f" and {len(existing) - 1} more" if len(existing) > 1 else ""
         raise XformtreeError(
-            f"output exists{more} (use --overwrite to replace or --skip-existing to keep)",
+            f"{what} exists{more} (use --overwrite to replace or --skip-existing to keep)",
             file=first,
         )
     return existing

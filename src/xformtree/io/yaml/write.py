@@ -48,7 +48,7 @@ from ...errors import XformtreeError
 from ...scene.model import Scene
 from ...transform.keyframes import Track, TrackSet
 from ...transform.ops import Op
-from .. import atomic
+from .. import atomic, outputs
 from ..usd.read import usd_orient_quat
 from ..usd.write import PrototypeInfo
 
@@ -724,22 +724,9 @@ def write_yaml(
     written: list[Path] = []
     try:
         if plan:
-            inputs = {
-                os.path.realpath(layer.realPath)
-                for layer in scene.stage.GetUsedLayers()  # type: ignore[attr-defined]
-                if layer.realPath
-            }
-            for file in plan.values():
-                if os.path.realpath(file) in inputs:
-                    raise XformtreeError(
-                        "a mesh file to export is a layer of the input stage: convert never "
-                        "overwrites its input (choose another output name)",
-                        file=str(file),
-                    )
-                if file.exists() and not opts.overwrite:
-                    raise XformtreeError(
-                        "mesh output exists (use --overwrite to replace it)", file=str(file)
-                    )
+            meshes = list(plan.values())
+            outputs.refuse_reads(meshes, outputs.ReadFiles(outputs.scene_files(scene)))
+            outputs.existing_outputs(meshes, overwrite=opts.overwrite, what="mesh output")
             _export_meshes(scene.stage, scene.source or "", plan, opts, written)  # type: ignore[attr-defined]
         atomic.write_bytes(out, text.encode("utf-8"), opts)
     except BaseException:

@@ -45,9 +45,7 @@ def _keep_existing(task: FileTask, out: Path) -> bool | None:
     if task.skip_existing:
         return outputs.output_complete(out)
     if not task.overwrite:
-        raise atomic.OutputExists(
-            "output exists (use --overwrite or --skip-existing)", file=str(out)
-        )
+        raise atomic.exists_error(out)
     return False
 
 
