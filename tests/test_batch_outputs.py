@@ -370,28 +370,43 @@ def test_concurrent_skip_existing_run_skips_what_the_other_just_wrote(tmp_path, 
     assert files_below(out) == ["a.stl"]
 
 
-def test_a_killed_worker_leaves_no_temporary_after_the_run(tmp_path, monkeypatch):
-    """A worker dies (os._exit) after writing half a temporary; the run removes it at its
-    end instead of leaving it to the next run."""
-    from xformtree.jobs import batch as lib
+KILLED_WORKER = """
+import os, sys
+from pathlib import Path
+from xformtree.io import atomic
+from xformtree.jobs import batch as lib
 
-    if lib.executors._start_method() is None:
-        pytest.skip("needs forked workers (the patch must reach them)")
+if getattr(lib, "executors", lib)._start_method() is None:
+    sys.exit(3)  # no fork here: the patch would not reach the workers
+real = atomic.write_bytes
+
+def dies_mid_file(final, data, opts=None):
+    if Path(final).name == "m2.stl":
+        with open(atomic.temporary_name(final), "wb") as fh:
+            fh.write(data[:10])
+        os._exit(9)
+    real(final, data, opts or atomic.WriteOptions())
+
+atomic.write_bytes = dies_mid_file
+src, out = sys.argv[1], sys.argv[2]
+results = lib.run_batch(lib.plan_batch([src], out, lib.BatchTransform()), jobs=2)
+print(" ".join(f"{Path(r.input).name}={r.status}" for r in results))
+"""
+
+
+def test_a_killed_worker_leaves_no_temporary_after_the_run(tmp_path):
+    """A worker dies (os._exit) after writing half a temporary; the run removes it at its
+    end instead of leaving it to the next run. (A fresh process, so workers are forked and
+    inherit the patch that kills them.)"""
     src, out = tmp_path / "in", tmp_path / "out"
     for i in range(4):
         box(src / f"m{i}.stl", offset=float(i))
-    real = atomic.write_bytes
-
-    def dies_mid_file(final, data, opts=None):
-        if Path(final).name == "m2.stl":
-            with open(atomic.temporary_name(final), "wb") as fh:
-                fh.write(data[:10])
-            os._exit(9)
-        real(final, data, opts or atomic.WriteOptions())
-
-    monkeypatch.setattr(atomic, "write_bytes", dies_mid_file)
-    results = lib.run_batch(lib.plan_batch([str(src)], out, lib.BatchTransform()), jobs=2)
-    assert {Path(r.input).name: r.status for r in results}["m2.stl"] == "failed"
+    r = subprocess.run([sys.executable, "-c", KILLED_WORKER, str(src), str(out)],
+                       capture_output=True, text=True, timeout=120)  # fmt: skip
+    if r.returncode == 3:
+        pytest.skip("no fork start method on this platform")
+    assert r.returncode == 0, r.stderr
+    assert "m2.stl=failed" in r.stdout and "m0.stl=ok" in r.stdout
     assert files_below(out) == ["m0.stl", "m1.stl", "m3.stl"]  # no temporary left
 
 
