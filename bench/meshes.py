@@ -13,7 +13,7 @@
    write, outputs flushed to the disk in groups, report entry) vs a bare trimesh loop
    (load, apply_transform, export, plain write, no flush) over the same files.
 
-Targets (issue 5): bake with normals >= 2x faster than trimesh's apply_transform with
+Targets: bake with normals >= 2x faster than trimesh's apply_transform with
 normals; within 5x of the copy bound; -j 2 >= 1.6x faster than -j 1; per-file overhead
 < 20% over the bare loop. Prints the measured times and ratios; exits 0 either way.
 

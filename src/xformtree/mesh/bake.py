@@ -1,6 +1,6 @@
 """Baking a 4x4 transform into a mesh.
 
-Conventions (SPEC.md): column vectors, ``v' = M·v`` with M affine (last row 0 0 0 1), the
+Conventions: column vectors, ``v' = M·v`` with M affine (last row 0 0 0 1), the
 linear part ``A = M[:3, :3]`` and translation ``t = M[:3, 3]``.
 
 - Vertices (points, w = 1): ``v' = A·v + t``.
