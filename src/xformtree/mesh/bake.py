@@ -195,38 +195,44 @@ def bake(mesh: Mesh, matrix: ArrayLike) -> Mesh:
     return baked
 
 
-def _extent(meshes: Sequence[Mesh], dtype: type) -> float:
-    """The largest side of the meshes' joint bounding box, from vertices cast to ``dtype``."""
-    lo = hi = None
+_F32_MAX = float(np.finfo(np.float32).max)
+_F32_TINY = float(np.finfo(np.float32).tiny)
+
+
+def _box(meshes: Sequence[Mesh]) -> tuple[Array, Array] | None:
+    """(min, max) corners of the meshes' joint bounding box (None without vertices); NaN
+    coordinates propagate."""
+    los, his = [], []
     for m in meshes:
         if m.n_vertices:
-            v = np.asarray(m.vertices).astype(dtype, copy=False)
-            vlo, vhi = v.min(axis=0), v.max(axis=0)
-            lo = vlo if lo is None else np.minimum(lo, vlo)
-            hi = vhi if hi is None else np.maximum(hi, vhi)
-    if lo is None or hi is None:
-        return 0.0
-    return float(np.max(hi.astype(np.float64) - lo.astype(np.float64)))
+            los.append(m.vertices.min(axis=0))
+            his.append(m.vertices.max(axis=0))
+    if not los:
+        return None
+    return np.min(los, axis=0), np.max(his, axis=0)
 
 
 def check_float32_result(before: Sequence[Mesh], after: Sequence[Mesh]) -> None:
     """XformtreeError unless baked meshes survive the 32-bit floats mesh files store:
     every coordinate finite and within float32 range (no inf vertices), and the geometry
     not collapsed (the input had an extent, the output's float32 vertices have none: all
-    extents 0 or below float32's smallest normal number)."""
-    big = np.finfo(np.float32).max
-    for m in after:
-        if m.n_vertices:
-            top = float(np.max(np.abs(m.vertices))) if np.isfinite(m.vertices).all() else np.inf
-            if not top <= big:
-                raise XformtreeError(
-                    f"the transformed vertices overflow 32-bit floats (largest coordinate "
-                    f"{top:.3g}, the limit is {big:.3g}): the output would hold inf vertices"
-                )
-    had = _extent(before, np.float64)
-    has = _extent(after, np.float32)
-    if had > 0 and not has > np.finfo(np.float32).tiny:
+    extents 0 or below float32's smallest normal number). Casting is monotonic, so the
+    float32 box is the cast of the float64 box: two reductions per mesh, no copy."""
+    box = _box(after)
+    if box is None:
+        return
+    lo, hi = box
+    top = float(max(np.max(np.abs(lo)), np.max(np.abs(hi))))
+    if not top <= _F32_MAX:  # also NaN
         raise XformtreeError(
-            f"the transform collapses the geometry to a point in 32-bit floats (extent {had:.3g} "
-            f"becomes {has:.3g}): the output would have no shape"
+            f"the transformed vertices overflow 32-bit floats (largest coordinate {top:.3g}, "
+            f"the limit is {_F32_MAX:.3g}): the output would hold inf vertices"
+        )
+    old = _box(before)
+    had = float(np.max(old[1] - old[0])) if old is not None else 0.0
+    has = float(np.max(hi.astype(np.float32).astype(np.float64) - lo.astype(np.float32)))
+    if had > 0 and not has > _F32_TINY:
+        raise XformtreeError(
+            f"the transform collapses the geometry to a point in 32-bit floats (extent "
+            f"{had:.3g} becomes {has:.3g}): the output would have no shape"
         )
