@@ -291,3 +291,29 @@ def test_one_singular_rule_matches_numpy_matrix_rank():
                 invert(m)
         else:
             np.testing.assert_allclose(invert(m)[:3, :3], np.linalg.inv(lin), rtol=1e-9)
+
+
+def test_float32_result_check_boundaries():
+    """Limits written out here: float32's largest finite value is (2 - 2**-23) * 2**127."""
+    from xformtree.mesh.bake import check_float32_result
+
+    f32_max = (2 - 2.0**-23) * 2.0**127
+    tri = Mesh("t", np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]), np.array([3]), np.arange(3))
+    ok = tri.replace(vertices=tri.vertices * f32_max)
+    check_float32_result([tri], [ok])  # the largest float32 itself is fine
+    over = tri.replace(vertices=tri.vertices * f32_max * 1.0001)
+    with pytest.raises(XformtreeError, match="overflow 32-bit floats"):
+        check_float32_result([tri], [over])
+    nan = tri.replace(vertices=np.where(np.eye(3, dtype=bool), np.nan, tri.vertices))
+    with pytest.raises(XformtreeError, match="overflow 32-bit floats"):
+        check_float32_result([tri], [nan])
+    tiny = tri.replace(vertices=tri.vertices * 1e-39)  # below 2**-126: float32 subnormals
+    with pytest.raises(XformtreeError, match="collapses the geometry"):
+        check_float32_result([tri], [tiny])
+    far = tri.replace(vertices=tri.vertices * 1e-9 + 1e6)  # below float32's step at 1e6
+    with pytest.raises(XformtreeError, match="collapses the geometry"):
+        check_float32_result([tri], [far])
+    flat = tri.replace(vertices=tri.vertices * [1e-3, 0.0, 0.0])  # one extent left: a shape
+    check_float32_result([tri], [flat])
+    point = tri.replace(vertices=np.zeros((3, 3)))  # no extent in, none out: nothing lost
+    check_float32_result([point], [point])

@@ -69,8 +69,8 @@ class ReadFiles:
 
 
 def scene_files(scene: Any) -> list[str]:
-    """Every file ``scene`` was read from: the scene file, its mesh files (with the .mtl and
-    .bin beside them) and a USD stage's used layers."""
+    """Every file ``scene`` was read from: the scene file, its mesh files (with their
+    :func:`side_files`) and a USD stage's used layers."""
     method = getattr(scene, "input_files", None)
     if callable(method):
         return list(method())
@@ -80,8 +80,7 @@ def scene_files(scene: Any) -> list[str]:
         names += [layer.realPath for layer in stage.GetUsedLayers() if layer.realPath]
     meshes = {f.mesh for f in scene.frames if getattr(f, "mesh", None)}
     for mesh in sorted(m for m in meshes if os.path.isfile(m)):  # not USD Mesh prims
-        stem = Path(mesh).with_suffix("")
-        names += [mesh, f"{stem}.mtl", f"{stem}.bin"]
+        names += [mesh, *side_files(mesh)]
     return names
 
 
