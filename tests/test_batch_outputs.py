@@ -490,3 +490,22 @@ def test_plot_never_writes_over_a_file_the_scene_reads(tmp_path):
     r = run("plot", str(scene), "-o", str(tmp_path / "picture.png"))
     assert r.returncode == 1 and "never overwrites its input" in r.stderr, r.stderr
     assert (tmp_path / "box.stl").read_bytes() == before
+
+
+def test_long_gltf_names_keep_their_buffers_apart(tmp_path):
+    """Two 240-character names sharing a 239-character prefix: each .gltf finds its own
+    buffer, and rewriting one never removes the other's."""
+    src, out = tmp_path / "in", tmp_path / "out"
+    a, b = "g" * 239 + "a", "g" * 239 + "b"
+    va = box(src / f"{a}.ply")
+    vb = box(src / f"{b}.ply", offset=3.0)
+    r = run("batch", str(src), "-o", str(out), "--to", "gltf")
+    assert r.returncode == 0, r.stderr
+    r = run("batch", str(src / f"{a}.ply"), "-o", str(out), "--to", "gltf", "--overwrite",
+            "--translate", "0,0,1")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert same_points(vertices(out / f"{a}.gltf"), va + [0, 0, 1.0])
+    assert same_points(vertices(out / f"{b}.gltf"), vb)
+    bins = sorted(p.name for p in out.iterdir() if p.suffix == ".bin")
+    named = [p.name for n in (a, b) for p in _gltf_buffers(out / f"{n}.gltf")]
+    assert bins == sorted(named) and all(len(n.encode()) <= 255 for n in bins)

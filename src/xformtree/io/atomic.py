@@ -48,6 +48,7 @@ __all__ = [
     "DeferredCommits",
     "OutputExists",
     "content_name",
+    "content_pattern",
     "exists_error",
     "WriteOptions",
     "atomic_path",
@@ -125,10 +126,34 @@ def _write_error(e: OSError, final: Path) -> XformtreeError:
     return XformtreeError(f"cannot write: {e.strerror or e}", file=str(final))
 
 
+#: The longest file name (bytes) most file systems allow.
+NAME_MAX = 255
+
+
+def _side_stem(stem: str, suffix: str) -> str:
+    """``stem``, or for a name that would be too long with a content hash, a prefix of it
+    plus ``~`` and a hash of the whole stem (so two long stems never share side files)."""
+    room = NAME_MAX - len(f".{'0' * 16}{suffix}".encode())
+    if len(stem.encode()) <= room:
+        return stem
+    tag = "~" + hashlib.sha256(stem.encode("utf-8", "surrogateescape")).hexdigest()[:12]
+    cut = stem
+    while len((cut + tag).encode("utf-8", "surrogateescape")) > room:
+        cut = cut[:-1]
+    return cut + tag
+
+
 def content_name(stem: str, data: bytes, suffix: str) -> str:
     """``<stem>.<16 hex digits of the data's SHA-256><suffix>``: a side file named by its
-    content, so a new main file never refers to an old side file (see :func:`write_files`)."""
-    return f"{stem}.{hashlib.sha256(data).hexdigest()[:16]}{suffix}"
+    content, so a new main file never refers to an old side file (see :func:`write_files`).
+    A stem too long for that is shortened (see :func:`content_pattern`)."""
+    return f"{_side_stem(stem, suffix)}.{hashlib.sha256(data).hexdigest()[:16]}{suffix}"
+
+
+def content_pattern(stem: str, suffix: str) -> str:
+    """The regular expression every :func:`content_name` of ``stem`` and ``suffix`` matches
+    (and no other stem's): the ``stale`` argument of :func:`write_files`."""
+    return re.escape(_side_stem(stem, suffix)) + r"\.[0-9a-f]{16}" + re.escape(suffix)
 
 
 @dataclass(frozen=True)

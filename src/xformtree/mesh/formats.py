@@ -620,8 +620,7 @@ def _write_gltf(asset: Asset, path: Path, opts: atomic.WriteOptions) -> None:
                 item["uri"] = renames[item["uri"]]
     out = {renames[k]: bytes(v) for k, v in files.items()}
     out[path.name] = json.dumps(doc, separators=(",", ":")).encode()
-    stale = re.escape(path.stem) + r"\.[0-9a-f]{16}\.bin"
-    atomic.write_files(path, out, opts, stale=stale)
+    atomic.write_files(path, out, opts, stale=atomic.content_pattern(path.stem, ".bin"))
 
 
 def _write_obj(asset: Asset, path: Path, opts: atomic.WriteOptions) -> None:
