@@ -32,6 +32,7 @@ __all__ = [
     "format_option",
     "load_scene",
     "precision_option",
+    "robot_options",
     "rotation_options",
     "scene_argument",
     "time_option",
@@ -208,8 +209,92 @@ def conventions(
 
 
 def scene_argument(f: F) -> F:
-    """``SCENE``: the scene file (YAML; a missing file is a data error, exit 1)."""
-    return click.argument("scene", metavar="SCENE")(f)
+    """``SCENE``: the scene file (a missing file is a data error, exit 1), with the
+    reader options of robot scenes (:func:`robot_options`)."""
+    return robot_options(click.argument("scene", metavar="SCENE")(f))
+
+
+def _joint_values(ctx: click.Context, param: click.Parameter, value: tuple[str, ...]) -> Any:
+    """``--joint NAME=VALUE`` (repeatable, or comma-separated) -> {name: value}."""
+    out: dict[str, float] = {}
+    for item in value:
+        for part in item.split(","):
+            name, eq, text = part.partition("=")
+            if not part.strip():
+                continue
+            try:
+                number = float(text)
+            except ValueError:
+                number = float("nan")
+            if not eq or not name.strip() or number != number:
+                raise click.BadParameter(f"{part!r}: expected NAME=NUMBER", ctx=ctx, param=param)
+            out[name.strip()] = number
+    return out
+
+
+def robot_options(f: F) -> F:
+    """``--joint NAME=VALUE``, ``--joints FILE``, ``--package-dir DIR``, ``--radians`` and
+    ``--strict``: joint values and mesh folders of URDF robots. The wrapper consumes
+    them and runs the command inside :func:`xformtree.io.registry.reader_options`, so
+    every scene it reads gets them (a format that takes no joint values refuses them);
+    ``click.get_current_context().meta["xformtree.robot"]`` holds them as a dict too."""
+
+    @functools.wraps(f)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        from xformtree.io.registry import reader_options
+
+        joints: dict[str, float] = {}
+        joints_file = kwargs.pop("joints_file")
+        if joints_file is not None:
+            from xformtree.io.urdf.read import read_joint_file
+
+            joints.update(read_joint_file(joints_file))
+        joints.update(kwargs.pop("joint"))
+        dirs = kwargs.pop("package_dirs")
+        radians, strict = kwargs.pop("radians"), kwargs.pop("strict")
+        robot = {"joints": joints, "package_dirs": dirs, "radians": radians, "strict": strict}
+        click.get_current_context().meta["xformtree.robot"] = robot
+        given = {"joints": joints or None, "package_dirs": list(dirs) or None}
+        fallback = {"degrees": not radians, "strict": strict}
+        with reader_options(given, fallback):
+            return f(*args, **kwargs)
+
+    for opt in (
+        click.option(
+            "--strict",
+            is_flag=True,
+            help="Robots: a joint value outside its limits is an error (default: a warning).",
+        ),
+        click.option(
+            "--radians",
+            is_flag=True,
+            help="Robots: revolute and continuous joint values in radians (default: degrees).",
+        ),
+        click.option(
+            "--package-dir",
+            "package_dirs",
+            multiple=True,
+            metavar="DIR",
+            help="Robots: a folder package:// mesh names are looked up in (repeatable).",
+        ),
+        click.option(
+            "--joints",
+            "joints_file",
+            default=None,
+            metavar="FILE",
+            help="Robots: joint values from a YAML or JSON mapping name -> value.",
+        ),
+        click.option(
+            "--joint",
+            multiple=True,
+            metavar="NAME=VALUE",
+            callback=_joint_values,
+            help="Robots: one joint's value (repeatable, or comma-separated); degrees for "
+            "revolute and continuous joints, meters for prismatic ones; unset joints are 0.",
+        ),
+    ):
+        wrapper = opt(wrapper)
+    return wrapper  # type: ignore[return-value]
 
 
 def _check_time(ctx: click.Context, param: click.Parameter, value: float | None) -> float | None:

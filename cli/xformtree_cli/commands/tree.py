@@ -207,10 +207,13 @@ def _notes(sc: Any, dec: Any) -> np.ndarray:
             parts.append("mirror")
         notes[i] = "; ".join(parts)
     extra = [
-        (i, f) for i, f in enumerate(sc.frames) if f.mesh or f.instance_of or f.track is not None
+        (i, f)
+        for i, f in enumerate(sc.frames)
+        if f.mesh or f.instance_of or f.track is not None or getattr(f, "notes", None)
     ]
     for i, f in extra:
         parts = [notes[i]] if notes[i] else []
+        parts += getattr(f, "notes", None) or []  # a reader's own lines (URDF joints)
         if f.instance_of:
             parts.append(f"instance of {f.instance_of}")
         if f.track is not None:

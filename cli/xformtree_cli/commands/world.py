@@ -224,6 +224,12 @@ def jsonable(value: Any) -> Any:
     help="Add translate, quaternion (w x y z), Euler angles (--order, degrees), scale "
     "and shear (M = T·R·S·H).",
 )
+@click.option(
+    "--joints-stream",
+    is_flag=True,
+    help="Robots: read a header of joint names and rows of joint values from stdin and "
+    "stream the poses of the PATH links per row (csv path,m00..m33; text; JSON Lines).",
+)
 @euler_order_option
 @usd_layout_option
 @time_option
@@ -235,6 +241,7 @@ def world(
     patterns: tuple[str, ...],
     relative_to: str | None,
     decompose: bool,
+    joints_stream: bool,
     order: str,
     usd_layout: bool,
     time: float | None,
@@ -250,6 +257,12 @@ def world(
     """
     from xformtree.scene.queries import decompose_matrices, select_world
 
+    if joints_stream:
+        if decompose or relative_to is not None:
+            raise click.UsageError("--joints-stream prints matrices only")
+        from .joints_stream import stream_poses
+
+        return stream_poses(scene, patterns, fmt, precision, usd_layout)
     sc = load_scene(scene)
     paths, mats = select_world(sc, patterns, time=time, relative_to=relative_to)
     dec = decompose_matrices(mats, order) if decompose else None

@@ -8,14 +8,18 @@ that format is read, so registering costs no heavy import (pxr, trimesh, pygltfl
 Every loader has the signature ``load(path, **options) -> Scene``; ``options`` are the
 reader options it declared (``scene``, ``animation``, ``variants``, ``joints``, …). An
 option given as None counts as not given; one that the format does not take is an error.
+:func:`reader_options` sets options for every ``load`` in a block (a command line's flags
+that apply to whatever scene it reads).
 """
 
 from __future__ import annotations
 
+import contextvars
 import importlib
 import os
 import pkgutil
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -24,7 +28,7 @@ from ..errors import XformtreeError
 if TYPE_CHECKING:
     from ..scene.model import Scene
 
-__all__ = ["Reader", "load", "reader_for", "readers", "register_reader"]
+__all__ = ["Reader", "load", "reader_for", "reader_options", "readers", "register_reader"]
 
 
 @dataclass(frozen=True)
@@ -44,6 +48,24 @@ class Reader:
 
 _BY_EXTENSION: dict[str, Reader] = {}
 _DISCOVERED = False
+_CONTEXT: contextvars.ContextVar[tuple[dict[str, Any], dict[str, Any]]] = contextvars.ContextVar(
+    "xformtree_reader_options", default=({}, {})
+)
+
+
+@contextmanager
+def reader_options(
+    given: Mapping[str, Any] | None = None, fallback: Mapping[str, Any] | None = None
+) -> Iterator[None]:
+    """Options for every :func:`load` inside the block: ``given`` ones as if passed to
+    ``load`` (a format that does not take one is an error), ``fallback`` ones only to the
+    formats that take them. Options passed to ``load`` itself win."""
+    given = {k: v for k, v in (given or {}).items() if v is not None}
+    token = _CONTEXT.set((given, dict(fallback or {})))
+    try:
+        yield
+    finally:
+        _CONTEXT.reset(token)
 
 
 def register_reader(
@@ -99,7 +121,10 @@ def load(path: str | os.PathLike[str], **options: Any) -> Scene:
     XformtreeError. Bad data raises XformtreeError with its location.
     """
     reader = reader_for(path)
-    given = {k: v for k, v in options.items() if v is not None}
+    ctx_given, ctx_fallback = _CONTEXT.get()
+    given = {k: v for k, v in ctx_fallback.items() if k in reader.options and v is not None}
+    given.update(ctx_given)
+    given.update({k: v for k, v in options.items() if v is not None})
     extra = sorted(set(given) - reader.options)
     if extra:
         raise XformtreeError(

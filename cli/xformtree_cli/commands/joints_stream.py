@@ -1,0 +1,200 @@
+"""``xft world ROBOT.urdf LINK… --joints-stream``: one pose per configuration read from stdin.
+
+Input: a header line of joint names (spaces or commas), then one row of values per
+configuration (degrees for revolute and continuous joints unless ``--radians``, meters
+for prismatic ones); joints not in the header are 0. Output, per row and link: csv
+``path,m00..m33`` (full precision), text (``path`` then the 16 numbers, rounded), or JSON
+Lines ``{"row": N, "path": …, "matrix": [[…] × 4]}``. Chunks of rows are converted with
+one :func:`~xformtree.io.urdf.kinematics.link_poses` call per link and formatted with one
+%-format per chunk, so a million rows make no million Python objects.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+import click
+import numpy as np
+
+from ..errors import warn
+from ..render import format as _format
+
+__all__ = ["stream_poses"]
+
+_STDIN = "<stdin>"
+_SPLIT = re.compile(r"[\s,]+")
+
+
+class _Rest:
+    """The bytes after the header line, then the rest of the stream (``read1``)."""
+
+    def __init__(self, first: bytes, read: Any) -> None:
+        self.first, self.read = first, read
+
+    def read1(self, n: int = -1) -> bytes:
+        if self.first:
+            out, self.first = self.first, b""
+            return out
+        return self.read(n if n > 0 else 1 << 20)  # type: ignore[no-any-return]
+
+
+def _source() -> tuple[list[str], int, Any]:
+    """(header names, header line number, the reader of the rows after it)."""
+    from xformtree.errors import XformtreeError
+
+    if sys.stdin is None:
+        raise XformtreeError("stdin is closed: the joint rows are read from stdin", file=_STDIN)
+    try:
+        fd = sys.stdin.fileno()
+        read = lambda n: os.read(fd, n)  # noqa: E731
+    except (AttributeError, OSError, ValueError):
+        stream = sys.stdin.buffer
+        read = getattr(stream, "read1", stream.read)
+    buf, line = b"", 0
+    while True:  # skip blank and comment lines; the first other line is the header
+        while b"\n" not in buf:
+            data = read(1 << 16)
+            if not data:
+                break
+            buf += data
+        head, nl, buf = buf.partition(b"\n")
+        line += 1
+        text = head.decode("utf-8", errors="replace").removeprefix("\ufeff").split("#")[0]
+        if text.strip():
+            return [n for n in _SPLIT.split(text.strip()) if n], line, _Rest(buf, read)
+        if not nl:
+            raise XformtreeError("no header line of joint names", file=_STDIN, line=line)
+
+
+def _template(fmt: str, path: str, usd_layout: bool) -> str:
+    """One row's output with 16 ``%s`` slots (text) or ``%r`` slots (csv, json)."""
+    if fmt == "csv":
+        return path + "," + ",".join(["%r"] * 16) + "\n"
+    if fmt == "json":
+        rows = ", ".join("[" + ", ".join(["%r"] * 4) + "]" for _ in range(4))
+        return (
+            '{"row": %d, "path": '
+            + _format.json_document(path)[:-1]
+            + ', "matrix": ['
+            + rows
+            + "]}\n"
+        )
+    return path + "  " + " ".join(["%s"] * 16) + "\n"
+
+
+def stream_poses(
+    scene: str, patterns: Sequence[str], fmt: str, precision: int, usd_layout: bool
+) -> None:
+    """Stream the poses of the links matching ``patterns`` for the stdin configurations."""
+    from xformtree.errors import XformtreeError
+    from xformtree.io.textrows import iter_row_chunks
+    from xformtree.io.urdf.kinematics import KinematicModel
+    from xformtree.io.urdf.read import load_robot
+
+    robot_opts = click.get_current_context().meta["xformtree.robot"]
+    if not scene.lower().endswith(".urdf"):
+        raise XformtreeError("joint rows are read for URDF robots only", file=scene)
+    if not patterns:
+        raise XformtreeError("name the link (or links) whose poses to stream", file=scene)
+    model = KinematicModel(load_robot(scene))
+    scene_obj = _path_scene(model)
+    links = [scene_obj.paths()[i] for i in _select(scene_obj, patterns)]
+    names, header_line, rest = _source()
+    cols = []
+    for name in names:
+        try:
+            cols.append(model.column_of(name))
+        except XformtreeError as e:
+            raise XformtreeError(e.message, file=_STDIN, line=header_line) from None
+    if len(set(cols)) != len(cols):
+        raise XformtreeError("a joint is named twice in the header", file=_STDIN, line=header_line)
+    degrees, strict = not robot_opts["radians"], robot_opts["strict"]
+    templates = [_template(fmt, p, usd_layout) for p in links]
+    out = sys.stdout
+    if fmt == "csv":
+        out.write(_format.csv_header(["path", *[f"m{i}{j}" for i in range(4) for j in range(4)]]))
+    warned: set[str] = set()
+    row0 = 0
+    try:
+        for chunk in iter_row_chunks(rest, len(names), name=_STDIN, columns=names):
+            n = len(chunk)
+            q = np.zeros((n, len(model.joint_names)))
+            q[:, cols] = chunk.values
+            q = model.to_radians(q, degrees)
+            for joint, row in model.outside_limits(q):
+                if strict:
+                    good = _emit(model, links, templates, q[:row], fmt, precision, usd_layout, row0)
+                    out.write(good)
+                    raise XformtreeError(
+                        f"joint {joint}: value outside its limits",
+                        file=_STDIN,
+                        line=chunk.line_of(row) + header_line,
+                    )
+                if joint not in warned:
+                    warned.add(joint)
+                    warn(f"{_STDIN}:{chunk.line_of(row) + header_line}: joint {joint}: value "
+                         "outside its limits (the first such row)")  # fmt: skip
+            out.write(_emit(model, links, templates, q, fmt, precision, usd_layout, row0))
+            out.flush()
+            row0 += n
+    except XformtreeError as e:
+        if e.file == _STDIN and e.line is not None and "outside its limits" not in e.message:
+            raise XformtreeError(e.message, file=_STDIN, line=e.line + header_line) from None
+        raise
+
+
+def _emit(
+    model: Any,
+    links: list[str],
+    templates: list[str],
+    q: np.ndarray,
+    fmt: str,
+    precision: int,
+    usd_layout: bool,
+    row0: int,
+) -> str:
+    from xformtree.io.urdf.kinematics import link_poses
+
+    n = len(q)
+    if n == 0:
+        return ""
+    poses = np.stack([link_poses(model, p, q) for p in links], axis=1)  # (n, k, 4, 4)
+    if usd_layout:
+        poses = np.swapaxes(poses, -1, -2)
+    flat = poses.reshape(n, len(links), 16) + 0.0
+    template = "".join(templates)
+    if fmt == "text":
+        tokens = _format.text_rows(flat.reshape(-1, 16), precision).split()
+        return (template * n) % tuple(tokens)
+    if fmt == "json":
+        rows = np.arange(row0 + 1, row0 + n + 1, dtype=np.float64)
+        values = np.concatenate([np.repeat(rows[:, None, None], len(links), axis=1), flat], axis=2)
+        return (template * n) % tuple(values.ravel().tolist())
+    return (template * n) % tuple(flat.ravel().tolist())
+
+
+def _path_scene(model: Any) -> Any:
+    """A static scene of the link paths only (for globs), at the zero configuration."""
+    from xformtree.scene.model import Scene
+
+    paths: list[str] = []
+    for i, name in enumerate(model.links):
+        p = int(model.parents[i])
+        paths.append(("" if p < 0 else paths[p]) + "/" + name)
+    return Scene.from_arrays(paths, model.parents, model.origins)
+
+
+def _select(scene: Any, patterns: Sequence[str]) -> list[int]:
+    from xformtree.scene.queries import select_world
+
+    paths = scene.paths()
+    names = {p.rsplit("/", 1)[-1]: i for i, p in enumerate(paths)}
+    globs = [p for p in patterns if "/" in p or p not in names]  # a bare link name is a link
+    chosen, _ = select_world(scene, globs) if globs else ([], None)
+    index = {p: i for i, p in enumerate(paths)}
+    picked = {index[p] for p in chosen} | {names[p] for p in patterns if p not in globs}
+    return sorted(picked)
