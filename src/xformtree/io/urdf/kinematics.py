@@ -207,14 +207,14 @@ class KinematicModel:
     def outside_limits(self, q: ArrayLike) -> list[tuple[str, int]]:
         """(joint name, first row) for each actuated joint with a value outside its limits
         in the (N, J) radians / meters ``q`` (continuous joints have none)."""
-        v = np.asarray(q, dtype=np.float64).reshape(-1, len(self.joint_names))
+        v = np.atleast_2d(np.asarray(q, dtype=np.float64))
         bad = (v < self.lower - 1e-12) | (v > self.upper + 1e-12)
         cols = np.flatnonzero(bad.any(axis=0))
         return [(self.joint_names[c], int(np.argmax(bad[:, c]))) for c in cols.tolist()]
 
     def link_values(self, q: ArrayLike) -> Array:
         """(N, L) each link's parent joint value (mimics applied; 0 without a value)."""
-        v = np.asarray(q, dtype=np.float64).reshape(-1, len(self.joint_names))
+        v = np.atleast_2d(np.asarray(q, dtype=np.float64))
         out = np.zeros((len(v), len(self.links)))
         moving = np.flatnonzero(self.source >= 0)
         out[:, moving] = v[:, self.source[moving]] * self.mult[moving] + self.offset[moving]

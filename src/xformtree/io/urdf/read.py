@@ -192,7 +192,7 @@ def check_limits(
     """Warn (or, ``strict``, raise) for values of ``q`` (N, J) outside their limits."""
     for name, row in model.outside_limits(q):
         j = model.robot.joints[name]
-        v = float(np.asarray(q).reshape(-1, len(model.joint_names))[row, model.column[name]])
+        v = float(np.atleast_2d(q)[row, model.column[name]])
         assert j.lower is not None and j.upper is not None
         msg = (
             f"joint {name}: {_value_text(j.type, v)} is outside its limits "
