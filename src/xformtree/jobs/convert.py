@@ -157,7 +157,7 @@ def convert(
     from .. import load
 
     ext = src.suffix.lower()
-    if kind == "usd" and ext not in YAML_EXTENSIONS:
+    if kind == "usd" and ext in USD_EXTENSIONS + (".usdz",):
         raise XformtreeError(
             "SCENE is already USD: to change between .usda and .usdc use usdcat (it keeps "
             "every opinion); convert writes USD from YAML, and YAML from USD",
