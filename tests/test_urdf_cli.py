@@ -12,10 +12,9 @@ import numpy as np
 import pytest
 
 import xformtree
+from test_urdf_kinematics import HandChain
 from xformtree.io.urdf.kinematics import KinematicModel, link_poses
 from xformtree.io.urdf.read import load_robot
-
-from test_urdf_kinematics import HandChain
 
 XFT = Path(sys.executable).with_name("xft")
 ROOT = Path(__file__).parent.parent
@@ -41,7 +40,10 @@ def _rows(n, seed=0):
 def test_joints_stream_matches_hand_chain(fmt):
     deg, finger = _rows(300)
     lines = ["elbow, shoulder_pan  wrist_roll finger_left"]
-    lines += [f"{a!r},{b!r} {c!r} {f!r}" for (a, b, c), f in zip(deg.tolist(), finger.tolist(), strict=True)]
+    lines += [
+        f"{a!r},{b!r} {c!r} {f!r}"
+        for (a, b, c), f in zip(deg.tolist(), finger.tolist(), strict=True)
+    ]
     res = xft("world", ARM, "tool0", "finger_right", "--joints-stream", "--format", fmt,
               stdin="\n".join(lines) + "\n")  # fmt: skip
     assert res.returncode == 0, res.stderr

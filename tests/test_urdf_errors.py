@@ -83,7 +83,7 @@ CASES = [
         6,
     ),
     ("bad type", LINKS + _joint("j1", "a", "b", jtype="hinge"), "type 'hinge'", 6),
-    ("no name", '<link/>\n', "a <link> without a name", 3),
+    ("no name", "<link/>\n", "a <link> without a name", 3),
     (
         "bad numbers",
         LINKS + _joint("j1", "a", "b", extra='<origin xyz="1 2"/>'),
@@ -162,7 +162,9 @@ def test_joint_values_unknown_fixed_mimic_and_limits(tmp_path):
     assert res.returncode == 1
     res = xft("world", arm, "--joint", "elbow")
     assert res.returncode == 2  # usage: not NAME=NUMBER
-    res = xft("world", Path(__file__).parent.parent / "samples" / "robot_arm.yaml", "--joint", "a=1")
+    res = xft(
+        "world", Path(__file__).parent.parent / "samples" / "robot_arm.yaml", "--joint", "a=1"
+    )
     assert res.returncode == 1 and "joints" in res.stderr
 
 

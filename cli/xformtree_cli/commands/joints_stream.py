@@ -71,19 +71,20 @@ def _source() -> tuple[list[str], int, Any]:
 
 
 def _template(fmt: str, path: str, usd_layout: bool) -> str:
-    """One row's output with 16 ``%s`` slots (text) or ``%r`` slots (csv, json)."""
+    """One row's output with ``%s`` slots (text) or ``%r`` slots (csv, json) for the 12
+    entries of the rows above the affine row 0 0 0 1, which is written as text (in USD's
+    layout, where it is the last column, all 16 entries are slots)."""
     if fmt == "csv":
-        return path + "," + ",".join(["%r"] * 16) + "\n"
+        tail = "" if usd_layout else ",0.0,0.0,0.0,1.0"
+        return path + "," + ",".join(["%r"] * (16 if usd_layout else 12)) + tail + "\n"
     if fmt == "json":
-        rows = ", ".join("[" + ", ".join(["%r"] * 4) + "]" for _ in range(4))
-        return (
-            '{"row": %d, "path": '
-            + _format.json_document(path)[:-1]
-            + ', "matrix": ['
-            + rows
-            + "]}\n"
-        )
-    return path + "  " + " ".join(["%s"] * 16) + "\n"
+        rows = ["[" + ", ".join(["%r"] * 4) + "]"] * 4
+        if not usd_layout:
+            rows[3] = "[0.0, 0.0, 0.0, 1.0]"
+        head = '{"row": %d, "path": ' + _format.json_document(path)[:-1]
+        return head + ', "matrix": [' + ", ".join(rows) + "]}\n"
+    tail = "" if usd_layout else " 0 0 0 1"
+    return path + "  " + " ".join(["%s"] * (16 if usd_layout else 12)) + tail + "\n"
 
 
 def stream_poses(
@@ -165,10 +166,11 @@ def _emit(
     poses = np.stack([link_poses(model, p, q) for p in links], axis=1)  # (n, k, 4, 4)
     if usd_layout:
         poses = np.swapaxes(poses, -1, -2)
-    flat = poses.reshape(n, len(links), 16) + 0.0
+    width = 16 if usd_layout else 12
+    flat = poses.reshape(n, len(links), 16)[:, :, :width] + 0.0
     template = "".join(templates)
     if fmt == "text":
-        tokens = _format.text_rows(flat.reshape(-1, 16), precision).split()
+        tokens = _format.text_rows(flat.reshape(-1, width), precision).split()
         return (template * n) % tuple(tokens)
     if fmt == "json":
         rows = np.arange(row0 + 1, row0 + n + 1, dtype=np.float64)

@@ -72,6 +72,15 @@ def _cross(axis: Array) -> Array:
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
+def _coordinate_axis(axis: Array) -> tuple[tuple[int, int] | None, float]:
+    """For an axis ±e_k: the columns (a, b) that R·R_k(q) mixes, and the sign; else None."""
+    nz = np.flatnonzero(axis)
+    if len(nz) != 1 or abs(abs(axis[nz[0]]) - 1.0) > 0.0:
+        return None, 1.0
+    k = int(nz[0])
+    return ((k + 1) % 3, (k + 2) % 3), float(np.sign(axis[k]))
+
+
 def joint_motion(jtype: str, axis: ArrayLike, q: ArrayLike) -> Array:
     """(N,) values (radians / meters) -> (N, 4, 4) motion matrices of one joint."""
     qv = np.asarray(q, dtype=np.float64).reshape(-1)
@@ -99,6 +108,8 @@ class _Step:
     axis: Array | None = None
     k: Array | None = None
     k2: Array | None = None
+    pair: tuple[int, int] | None = None  # axis ±e_k: the columns (a, b) a rotation mixes
+    sign: float = 1.0
 
 
 class KinematicModel:
@@ -253,7 +264,12 @@ class KinematicModel:
                 steps.append(_Step(2, col=col, mult=m, offset=o, axis=axis))
             else:
                 k = _cross(axis)
-                steps.append(_Step(1, col=col, mult=m, offset=o, axis=axis, k=k, k2=k @ k))
+                pair, sign = _coordinate_axis(axis)
+                steps.append(
+                    _Step(
+                        1, col=col, mult=m, offset=o, axis=axis, k=k, k2=k @ k, pair=pair, sign=sign
+                    )  # fmt: skip
+                )
         steps.append(_Step(0, const=const))
         self._chains[int(path[0])] = steps
         return steps
@@ -267,7 +283,9 @@ def link_poses(model: KinematicModel, link: str, q: ArrayLike, *, degrees: bool 
     The pose is carried as a rotation R (N, 3, 3) and a translation t (N, 3): a constant
     factor C updates ``t += R·C_t, R = R·C_R``; a rotation by q about k is
     ``R = R + sin q·(R·K) + (1 − cos q)·(R·K²)`` (R·K and R·K² are two (3N, 3) × (3, 3)
-    products); a translation by q·a is ``t += q·(R·a)``.
+    products), or, about a coordinate axis ±e_k, a mix of the two other columns of R
+    (``R_a' = cos q·R_a + sin q·R_b``, ``R_b' = cos q·R_b − sin q·R_a``); a translation by
+    q·a is ``t += q·(R·a)``.
     """
     qv = np.asarray(q, dtype=np.float64)
     if qv.ndim == 1:
@@ -305,11 +323,19 @@ def link_poses(model: KinematicModel, link: str, q: ArrayLike, *, degrees: bool 
             t += value[:, None] * (rot @ step.axis)
             continue
         assert step.k is not None and step.k2 is not None
+        s1, c1 = np.sin(value), np.cos(value)
+        if step.pair is not None:  # axis ±e_k: R·R_k(q) mixes two columns of R
+            a, b = step.pair
+            ra, rb = rot[:, :, a].copy(), rot[:, :, b]
+            s1 = s1 * step.sign
+            rot[:, :, a] = c1[:, None] * ra + s1[:, None] * rb
+            rot[:, :, b] = c1[:, None] * rb - s1[:, None] * ra
+            continue
         flat = rot.reshape(-1, 3)
         rk = (flat @ step.k).reshape(n, 3, 3)
         rk2 = (flat @ step.k2).reshape(n, 3, 3)
-        s = np.sin(value)[:, None, None]
-        vc = (1.0 - np.cos(value))[:, None, None]
+        s = s1[:, None, None]
+        vc = (1.0 - c1)[:, None, None]
         rk *= s
         rk2 *= vc
         rot += rk

@@ -1,0 +1,171 @@
+"""Forward kinematics of a 6-DoF arm (the UR5 of tests/data/urdf) for many configurations.
+
+Run: .venv/bin/python bench/urdf.py [--n 1000000] [--loop-sample 2000] [--repeat 3]
+
+Timed, per configuration (the pose of ``tool0`` for N random configurations):
+
+- ``link_poses``        the library call on an (N, 6) array (best of ``--repeat``)
+- ``xft --joints-stream`` end to end: a header and N rows of degrees piped through
+                         ``xft world ROBOT tool0 --joints-stream --format csv`` (start-up,
+                         parsing, kinematics and full-precision csv output included)
+- ``matmul chain``      the floor: 8 stacked (N, 4, 4) matrices (the joint motions and
+                         the constant origins between them, prebuilt) multiplied with
+                         ``np.matmul`` one after the other: what one batched 4x4 chain of
+                         the same size costs without computing a single joint matrix
+- ``yourdfpy loop``     ``update_cfg`` + ``get_transform`` per configuration
+- ``pytransform3d loop`` ``set_joint`` x 6 + ``get_transform`` per configuration
+
+The loops run on ``--loop-sample`` configurations and are scaled per configuration.
+Results are cross-checked on the sample (max |difference| printed). Ratios: peer /
+xformtree (> 1: xformtree is faster); xformtree / matmul chain (target: within 3x).
+Not a test: the machine is shared and the numbers are noisy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from xformtree.io.urdf.kinematics import KinematicModel, joint_motion, link_poses
+from xformtree.io.urdf.read import load_robot
+
+ROOT = Path(__file__).resolve().parent.parent
+ROBOT = ROOT / "tests" / "data" / "urdf" / "ur5_robot.urdf"
+LINK = "tool0"
+
+
+def best(fn, repeat):
+    out, times = None, []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t)
+    return min(times), out
+
+
+def chain_floor(model, q, repeat):
+    """The stacked factors of tool0's chain, prebuilt; then only the matmuls are timed."""
+    n = len(q)
+    i = model.index(LINK)
+    path = []
+    while i >= 0:
+        path.append(i)
+        i = int(model.parents[i])
+    factors = []
+    const = np.eye(4)
+    for j in reversed(path):
+        const = const @ model.origins[j]
+        if model.source[j] >= 0:
+            factors.append(np.broadcast_to(const, (n, 4, 4)).copy())
+            factors.append(joint_motion(model.types[j], model.axes[j], q[:, model.source[j]]))
+            const = np.eye(4)
+    factors[0] = factors[0] @ factors[1]  # the leading constant folds into the first joint
+    del factors[1]
+    factors.append(np.broadcast_to(const, (n, 4, 4)).copy())
+
+    def run():
+        w = factors[0]
+        for f in factors[1:]:
+            w = np.matmul(w, f)
+        return w
+
+    t, w = best(run, repeat)
+    return t, w, len(factors)
+
+
+def stream(model, q_deg):
+    with tempfile.TemporaryDirectory() as tmp:
+        src = Path(tmp) / "rows.txt"
+        with open(src, "w") as fh:
+            fh.write(" ".join(model.joint_names) + "\n")
+            np.savetxt(fh, q_deg, fmt="%.17g")
+        xft = Path(sys.executable).with_name("xft")
+        with open(src, "rb") as fin, open(os.devnull, "wb") as fout:
+            t = time.perf_counter()
+            subprocess.run([str(xft), "world", str(ROBOT), LINK, "--joints-stream",
+                            "--format", "csv"], stdin=fin, stdout=fout, check=True)  # fmt: skip
+            return time.perf_counter() - t
+
+
+def yourdfpy_loop(q):
+    import yourdfpy
+
+    robot = yourdfpy.URDF.load(str(ROBOT), load_meshes=False, build_collision_scene_graph=False,
+                               load_collision_meshes=False)  # fmt: skip
+    names = robot.actuated_joint_names
+    root = robot.base_link
+    out = np.empty((len(q), 4, 4))
+    t = time.perf_counter()
+    for k in range(len(q)):
+        robot.update_cfg(dict(zip(names, q[k], strict=True)))
+        out[k] = robot.get_transform(frame_to=LINK, frame_from=root)
+    return time.perf_counter() - t, out
+
+
+def pytransform3d_loop(model, q):
+    from pytransform3d.urdf import UrdfTransformManager
+
+    tm = UrdfTransformManager()
+    tm.load_urdf(ROBOT.read_text())
+    root = model.links[0]
+    out = np.empty((len(q), 4, 4))
+    t = time.perf_counter()
+    for k in range(len(q)):
+        for c, name in enumerate(model.joint_names):
+            tm.set_joint(name, q[k, c])
+        out[k] = tm.get_transform(LINK, root)
+    return time.perf_counter() - t, out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--n", type=int, default=1_000_000)
+    ap.add_argument("--loop-sample", type=int, default=2000)
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    warnings.simplefilter("ignore")
+    model = KinematicModel(load_robot(ROBOT))
+    rng = np.random.default_rng(0)
+    q = rng.uniform(model.lower, model.upper, (args.n, len(model.joint_names)))
+    n, k = args.n, min(args.loop_sample, args.n)
+    print(f"{ROBOT.name}: {len(model.joint_names)} actuated joints, link {LINK}, N = {n:,}")
+
+    t_lib, poses = best(lambda: link_poses(model, LINK, q), args.repeat)
+    t_floor, w_floor, n_factors = chain_floor(model, q, args.repeat)
+    del w_floor
+    q_deg = q.copy()
+    q_deg[:, model.revolute] = np.degrees(q_deg[:, model.revolute])
+    t_stream = stream(model, q_deg)
+    t_yd, ref_yd = yourdfpy_loop(q[:k])
+    t_p3, ref_p3 = pytransform3d_loop(model, q[:k])
+    err_yd = float(np.abs(ref_yd - poses[:k]).max())
+    err_p3 = float(np.abs(ref_p3 - poses[:k]).max())
+
+    per = {
+        "link_poses": t_lib / n,
+        "xft --joints-stream": t_stream / n,
+        f"matmul chain ({n_factors} factors)": t_floor / n,
+        "yourdfpy loop": t_yd / k,
+        "pytransform3d loop": t_p3 / k,
+    }
+    for name, s in per.items():
+        print(f"  {name:<28} {s * 1e9:12.1f} ns / configuration")
+    print(f"  max |difference| vs yourdfpy {err_yd:.2e}, vs pytransform3d {err_p3:.2e}")
+    print("ratios (peer / xformtree, > 1: xformtree faster; target >= 100):")
+    for peer in ("yourdfpy loop", "pytransform3d loop"):
+        print(f"  {peer:<22} / link_poses {per[peer] / per['link_poses']:10.1f}x   "
+              f"/ --joints-stream {per[peer] / per['xft --joints-stream']:8.1f}x")  # fmt: skip
+    floor = per[f"matmul chain ({n_factors} factors)"]
+    print(f"link_poses / matmul chain: {per['link_poses'] / floor:.2f} (target <= 3)")
+
+
+if __name__ == "__main__":
+    main()
