@@ -6,12 +6,17 @@ Timed, per configuration (the pose of ``tool0`` for N random configurations):
 
 - ``link_poses``        the library call on an (N, 6) array (best of ``--repeat``)
 - ``xft --joints-stream`` end to end: a header and N rows of degrees piped through
-                         ``xft world ROBOT tool0 --joints-stream --format csv`` (start-up,
-                         parsing, kinematics and full-precision csv output included)
-- ``matmul chain``      the floor: 8 stacked (N, 4, 4) matrices (the joint motions and
-                         the constant origins between them, prebuilt) multiplied with
-                         ``np.matmul`` one after the other: what one batched 4x4 chain of
-                         the same size costs without computing a single joint matrix
+                         ``xft world ROBOT tool0 --joints-stream`` (start-up, parsing,
+                         kinematics and output included), ``--format csv`` (full
+                         precision: Python's shortest repr of 12 numbers a row is most of
+                         the time) and ``--format text`` (6 decimals)
+- ``matmul chain``      the floor: the stacked (N, 4, 4) factors of the chain (the joint
+                         motions and the constant origins between them, prebuilt)
+                         multiplied with ``np.matmul`` one after the other: what one
+                         batched 4x4 chain of the same size costs without computing a
+                         single joint matrix; also in blocks of ``BLOCK`` rows, as
+                         ``link_poses`` runs (at 10^6 rows the unblocked chain is slowed
+                         by its memory traffic)
 - ``yourdfpy loop``     ``update_cfg`` + ``get_transform`` per configuration
 - ``pytransform3d loop`` ``set_joint`` x 6 + ``get_transform`` per configuration
 
@@ -34,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from xformtree.io.urdf.kinematics import KinematicModel, joint_motion, link_poses
+from xformtree.io.urdf.kinematics import BLOCK, KinematicModel, joint_motion, link_poses
 from xformtree.io.urdf.read import load_robot
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -71,17 +76,22 @@ def chain_floor(model, q, repeat):
     del factors[1]
     factors.append(np.broadcast_to(const, (n, 4, 4)).copy())
 
-    def run():
-        w = factors[0]
-        for f in factors[1:]:
-            w = np.matmul(w, f)
-        return w
+    def run(block=None):
+        step = block or n
+        out = np.empty((n, 4, 4))
+        for s in range(0, n, step):
+            w = factors[0][s : s + step]
+            for f in factors[1:]:
+                w = np.matmul(w, f[s : s + step])
+            out[s : s + step] = w
+        return out
 
     t, w = best(run, repeat)
-    return t, w, len(factors)
+    t_blocked, _ = best(lambda: run(BLOCK), repeat)
+    return t, t_blocked, len(factors)
 
 
-def stream(model, q_deg):
+def stream(model, q_deg, fmt):
     with tempfile.TemporaryDirectory() as tmp:
         src = Path(tmp) / "rows.txt"
         with open(src, "w") as fh:
@@ -91,7 +101,7 @@ def stream(model, q_deg):
         with open(src, "rb") as fin, open(os.devnull, "wb") as fout:
             t = time.perf_counter()
             subprocess.run([str(xft), "world", str(ROBOT), LINK, "--joints-stream",
-                            "--format", "csv"], stdin=fin, stdout=fout, check=True)  # fmt: skip
+                            "--format", fmt], stdin=fin, stdout=fout, check=True)  # fmt: skip
             return time.perf_counter() - t
 
 
@@ -139,32 +149,36 @@ def main() -> None:
     print(f"{ROBOT.name}: {len(model.joint_names)} actuated joints, link {LINK}, N = {n:,}")
 
     t_lib, poses = best(lambda: link_poses(model, LINK, q), args.repeat)
-    t_floor, w_floor, n_factors = chain_floor(model, q, args.repeat)
-    del w_floor
+    t_floor, t_floor_blocked, n_factors = chain_floor(model, q, args.repeat)
     q_deg = q.copy()
     q_deg[:, model.revolute] = np.degrees(q_deg[:, model.revolute])
-    t_stream = stream(model, q_deg)
+    t_csv = stream(model, q_deg, "csv")
+    t_text = stream(model, q_deg, "text")
     t_yd, ref_yd = yourdfpy_loop(q[:k])
     t_p3, ref_p3 = pytransform3d_loop(model, q[:k])
     err_yd = float(np.abs(ref_yd - poses[:k]).max())
     err_p3 = float(np.abs(ref_p3 - poses[:k]).max())
 
+    chain = f"matmul chain ({n_factors} factors)"
     per = {
         "link_poses": t_lib / n,
-        "xft --joints-stream": t_stream / n,
-        f"matmul chain ({n_factors} factors)": t_floor / n,
+        "xft --joints-stream csv": t_csv / n,
+        "xft --joints-stream text": t_text / n,
+        chain: t_floor / n,
+        f"{chain} in blocks of {BLOCK}": t_floor_blocked / n,
         "yourdfpy loop": t_yd / k,
         "pytransform3d loop": t_p3 / k,
     }
     for name, s in per.items():
-        print(f"  {name:<28} {s * 1e9:12.1f} ns / configuration")
+        print(f"  {name:<40} {s * 1e9:12.1f} ns / configuration")
     print(f"  max |difference| vs yourdfpy {err_yd:.2e}, vs pytransform3d {err_p3:.2e}")
     print("ratios (peer / xformtree, > 1: xformtree faster; target >= 100):")
     for peer in ("yourdfpy loop", "pytransform3d loop"):
-        print(f"  {peer:<22} / link_poses {per[peer] / per['link_poses']:10.1f}x   "
-              f"/ --joints-stream {per[peer] / per['xft --joints-stream']:8.1f}x")  # fmt: skip
-    floor = per[f"matmul chain ({n_factors} factors)"]
-    print(f"link_poses / matmul chain: {per['link_poses'] / floor:.2f} (target <= 3)")
+        for ours in ("link_poses", "xft --joints-stream csv", "xft --joints-stream text"):
+            print(f"  {peer:<20} / {ours:<26} {per[peer] / per[ours]:10.1f}x")
+    blocked = per[f"{chain} in blocks of {BLOCK}"]
+    print(f"link_poses / {chain}: {per['link_poses'] / per[chain]:.2f} (target <= 3); "
+          f"/ the same in blocks: {per['link_poses'] / blocked:.2f}")  # fmt: skip
 
 
 if __name__ == "__main__":

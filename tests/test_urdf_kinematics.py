@@ -188,3 +188,19 @@ def test_degrees_and_mimic_by_hand():
         rel_r = np.linalg.inv(hand_w[k]) @ b[k]
         assert abs(rel_l[1, 3] - q_rad[k, 7]) < 1e-12
         assert abs(rel_r[1, 3] + q_rad[k, 7]) < 1e-12
+
+
+def test_link_poses_across_blocks_match_hand_chain():
+    """More configurations than one block: every block's rows land where they belong."""
+    from xformtree.io.urdf import kinematics
+
+    path = DATA / "ur5_robot.urdf"
+    model = KinematicModel(load_robot(path))
+    rng = np.random.default_rng(5)
+    n = 2 * kinematics.BLOCK + 7
+    q = rng.uniform(-np.pi, np.pi, (n, len(model.joint_names)))
+    got = link_poses(model, "tool0", q)
+    hand = HandChain(path)
+    for k in [0, kinematics.BLOCK - 1, kinematics.BLOCK, 2 * kinematics.BLOCK + 1, n - 1]:
+        cfg = dict(zip(model.joint_names, q[k].tolist(), strict=True))
+        np.testing.assert_allclose(got[k], hand.world("tool0", cfg), atol=1e-9, err_msg=str(k))

@@ -40,6 +40,10 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
+#: Configurations per block in :func:`link_poses` (the temporaries of a block stay in
+#: cache: one call on 10^6 rows at once runs several times slower than in blocks).
+BLOCK = 4096
+
 
 def rpy_matrix(rpy: ArrayLike) -> Array:
     """(…, 3) roll, pitch, yaw (radians) -> (…, 3, 3) ``Rz(yaw)·Ry(pitch)·Rx(roll)``."""
@@ -297,6 +301,17 @@ def link_poses(model: KinematicModel, link: str, q: ArrayLike, *, degrees: bool 
     if degrees:
         qv = model.to_radians(qv, True)
     steps = model._chain(model.index(link))
+    n = len(qv)
+    if n <= BLOCK:
+        return _poses(steps, qv)
+    out = np.empty((n, 4, 4))
+    for start in range(0, n, BLOCK):  # blocks keep the temporaries in cache
+        out[start : start + BLOCK] = _poses(steps, qv[start : start + BLOCK])
+    return out
+
+
+def _poses(steps: list[_Step], qv: Array) -> Array:
+    """(n, 4, 4) poses of one block of configurations along ``steps``."""
     n = len(qv)
     rot: Array | None = None  # None: the identity so far (the leading constant)
     t = np.zeros((n, 3))
