@@ -122,11 +122,16 @@ def _ops(j: Joint, value: float | None) -> list[Op]:
             text=f"origin xyz {Op('translate', j.xyz).label()[10:]}",
         )
     ]
-    for kind, angle, what in (
-        ("rotate_z", j.rpy[2], "yaw"),
-        ("rotate_y", j.rpy[1], "pitch"),
-        ("rotate_x", j.rpy[0], "roll"),
-    ):
+    rpy = (
+        (
+            ("rotate_z", j.rpy[2], "yaw"),
+            ("rotate_y", j.rpy[1], "pitch"),
+            ("rotate_x", j.rpy[0], "roll"),
+        )
+        if any(j.rpy)
+        else ()  # no rotation in the origin: no rpy ops
+    )
+    for kind, angle, what in rpy:
         deg = math.degrees(angle)
         ops.append(JointOp(kind, deg, source=src, text=f"origin rpy {what}: {kind} {_num(deg)}°"))
     label = joint_text(j, value)
