@@ -263,3 +263,57 @@ def test_property_points_and_tangents(lin, t, pts):
     tan2 = (lin @ tan.T).T
     scale = np.linalg.norm(tan2, axis=1) + 1e-300
     assert np.abs(np.einsum("ij,ij->i", n2, tan2) / scale).max() < 1e-8
+
+
+def test_one_singular_rule_matches_numpy_matrix_rank():
+    """affine.singular is numpy's matrix_rank rule (rank < 3 at its default tolerance);
+    non-finite parts count as singular; bake and invert refuse exactly those."""
+    from xformtree.transform.affine import invert, singular
+
+    rng = np.random.default_rng(7)
+    good = rng.normal(size=(50, 3, 3))
+    flat = good.copy()
+    flat[:, 2] = flat[:, 0] * 2.0 + flat[:, 1]  # rank 2
+    tiny = np.diag([1.0, 1.0, 1e-17])[None]  # below 3·eps·1
+    stack = np.concatenate([good, flat, tiny, np.zeros((1, 3, 3))])
+    expected = np.linalg.matrix_rank(stack) < 3
+    assert singular(stack).tolist() == expected.tolist()
+    nan = np.eye(3)
+    nan[1, 1] = np.nan
+    assert bool(singular(nan))
+    for lin, bad in ((good[0], False), (flat[0], True), (tiny[0], True)):
+        m = np.eye(4)
+        m[:3, :3] = lin
+        if bad:
+            with pytest.raises(XformtreeError, match="singular"):
+                bake(Mesh("t", np.eye(3), np.array([3]), np.arange(3)), m)
+            with pytest.raises(XformtreeError, match="singular"):
+                invert(m)
+        else:
+            np.testing.assert_allclose(invert(m)[:3, :3], np.linalg.inv(lin), rtol=1e-9)
+
+
+def test_float32_result_check_boundaries():
+    """Limits written out here: float32's largest finite value is (2 - 2**-23) * 2**127."""
+    from xformtree.mesh.bake import check_float32_result
+
+    f32_max = (2 - 2.0**-23) * 2.0**127
+    tri = Mesh("t", np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]), np.array([3]), np.arange(3))
+    ok = tri.replace(vertices=tri.vertices * f32_max)
+    check_float32_result([tri], [ok])  # the largest float32 itself is fine
+    over = tri.replace(vertices=tri.vertices * f32_max * 1.0001)
+    with pytest.raises(XformtreeError, match="overflow 32-bit floats"):
+        check_float32_result([tri], [over])
+    nan = tri.replace(vertices=np.where(np.eye(3, dtype=bool), np.nan, tri.vertices))
+    with pytest.raises(XformtreeError, match="overflow 32-bit floats"):
+        check_float32_result([tri], [nan])
+    tiny = tri.replace(vertices=tri.vertices * 1e-39)  # below 2**-126: float32 subnormals
+    with pytest.raises(XformtreeError, match="collapses the geometry"):
+        check_float32_result([tri], [tiny])
+    far = tri.replace(vertices=tri.vertices * 1e-9 + 1e6)  # below float32's step at 1e6
+    with pytest.raises(XformtreeError, match="collapses the geometry"):
+        check_float32_result([tri], [far])
+    flat = tri.replace(vertices=tri.vertices * [1e-3, 0.0, 0.0])  # one extent left: a shape
+    check_float32_result([tri], [flat])
+    point = tri.replace(vertices=np.zeros((3, 3)))  # no extent in, none out: nothing lost
+    check_float32_result([point], [point])

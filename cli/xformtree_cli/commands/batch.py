@@ -109,16 +109,22 @@ Up axis Y -> Z is +90 degrees about X. The matrix of each file is in the
 report.
 
 Every output is written atomically (temporary file beside it, then rename), inputs are
-never written, an existing output is refused unless --overwrite or --skip-existing. A file
-that fails is reported and the others go on; the exit status is 1 if any failed.
+never written, an existing output is refused unless --overwrite or --skip-existing
+(which keeps only complete outputs: a .gltf missing its buffer is written again), no
+output goes through a linked folder below OUTDIR. The --report file is an output too:
+never an input or an output of the run, never an existing file without --overwrite.
+Every input gets its output or a report entry saying why not. A file that fails (also a
+result that overflows 32-bit floats or collapses to a point) is reported and the others
+go on; the exit status is 1 if any failed.
 
 Outputs are made durable in groups (up to 32 files or half a second per process): the
 group's temporaries are flushed to the disk together, then renamed, then their folders
 flushed. So a final name only ever holds a complete file, even after a kill or a power
 loss; a run killed mid-way leaves only complete outputs (and hidden temporaries that the
-next run deletes), and rerunning it with --skip-existing does the rest. When the command
-returns, every output it reports written is on the disk. --no-fsync skips the flushes:
-still complete files after a kill, not after a power loss.
+next run deletes; those of workers killed during a run are deleted at its end), and
+rerunning it with --skip-existing does the rest. When the command returns, every output
+it reports written is on the disk. --no-fsync skips the flushes: still complete files
+after a kill, not after a power loss.
 --executor dask runs the same per-file work on a Dask cluster whose workers see the same
 input and output paths (a shared file system); -j is then ignored.
 
@@ -219,6 +225,7 @@ def batch(
         overwrite=overwrite,
         skip_existing=skip_existing,
         fsync=not no_fsync,
+        report=report_path,
     )
     if dry_run:
         results = lib.dry_run(plan)
@@ -226,12 +233,14 @@ def batch(
             if r.status == "failed":
                 error(r.error or r.input)
             else:
-                click.echo(f"{r.status}\t{r.input}\t{r.output}")
+                click.echo(f"{r.status}\t{_shown(r.input)}\t{_shown(r.output or r.note or '')}")
     else:
         show = progress if progress is not None else sys.stderr.isatty()
         bar = _Progress(len(plan.tasks)) if show else None
         for r in plan.failed:
             error(r.error or r.input)
+        for r in plan.skipped:
+            warn(f"{r.input}: {r.note}")
         results = lib.run_batch(
             plan,
             jobs=jobs,
@@ -242,10 +251,8 @@ def batch(
         if bar is not None:
             bar.close()
     if report_path:
-        from xformtree.io import atomic
-
         doc = lib.report_document(results, transform, outdir, executor=executor)
-        atomic.write_bytes(report_path, _format.json_document(doc).encode())
+        lib.write_report(plan, _format.json_document(doc).encode())
     counts = {s: sum(r.status == s for r in results) for s in ("ok", "skipped", "failed")}
     if not dry_run:
         click.echo(
@@ -254,6 +261,23 @@ def batch(
             err=True,
         )
     return 1 if counts["failed"] else 0
+
+
+def _shown(name: str) -> str:
+    """A path for a tab-separated line: backslashes, tabs, newlines and other control
+    characters escaped (``\\t``, ``\\n``, ``\\x1b``), so each entry stays one line of
+    three fields."""
+    out = []
+    for ch in name:
+        if ch == "\\":
+            out.append("\\\\")
+        elif ch in "\t\n\r":
+            out.append({"\t": "\\t", "\n": "\\n", "\r": "\\r"}[ch])
+        elif not ch.isprintable():
+            out.append(f"\\x{ord(ch):02x}" if ord(ch) < 256 else f"\\u{ord(ch):04x}")
+        else:
+            out.append(ch)
+    return "".join(out)
 
 
 def _rotation(

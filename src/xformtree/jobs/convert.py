@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import XformtreeError
-from ..io import atomic
+from ..io import atomic, outputs
 from ..io.gltf.write import GLTF_EXTENSIONS
 from ..io.usd.write import USD_EXTENSIONS, PrototypeInfo
 from ..io.yaml.write import YAML_EXTENSIONS
@@ -75,38 +75,17 @@ def output_kind(out: str | os.PathLike[str]) -> str:
     )
 
 
-def _same_file(a: Path, b: Path) -> bool:
-    try:
-        if a.exists() and b.exists():
-            return os.path.samefile(a, b)
-    except OSError:
-        pass
-    return os.path.realpath(a) == os.path.realpath(b)
-
-
 def _check_paths(src: Path, out: Path, overwrite: bool, skip_existing: bool) -> bool:
     """Validate SCENE and OUT; False when OUT exists and is to be kept."""
     if overwrite and skip_existing:
         raise XformtreeError("overwrite and skip_existing exclude each other")
     if not src.exists():
         raise XformtreeError("no such file", file=str(src))
-    if _same_file(src, out):
-        raise XformtreeError(
-            f"OUT is the input scene {src}: convert never overwrites its input "
-            "(choose another output file)",
-            file=str(out),
-        )
+    outputs.refuse_reads([out], outputs.ReadFiles([src]))
     if out.is_dir():
         raise XformtreeError("OUT is a folder: expected a file name", file=str(out))
-    if out.exists() or out.is_symlink():
-        if skip_existing:
-            return False
-        if not overwrite:
-            raise XformtreeError(
-                "output exists (use --overwrite to replace it, or --skip-existing to keep it)",
-                file=str(out),
-            )
-    return True
+    found = outputs.existing_outputs([out], overwrite=overwrite, skip_existing=skip_existing)
+    return not (found and skip_existing)
 
 
 def _yaml_prototypes(src: Path) -> dict[str, PrototypeInfo]:
@@ -142,7 +121,6 @@ def convert(
     skip_existing: bool = False,
     fsync: bool = True,
     mesh_format: str = "usdc",
-    reader_options: Mapping[str, Any] | None = None,
 ) -> ConvertResult:
     """Convert the scene file ``source`` to ``output`` (format by its extension).
 
@@ -150,8 +128,7 @@ def convert(
     default: animation kept (keyframes <-> time samples). ``overwrite`` replaces an existing
     output, ``skip_existing`` keeps it (status "skipped"); neither ever lets the output be
     the input. ``mesh_format``: the files a USD -> YAML conversion exports the Mesh prims
-    to (``<OUT stem>_meshes/<prim path>.<format>``). ``reader_options`` go to
-    ``xformtree.load`` (glTF: ``scene``, ``animation``). Raises XformtreeError for bad input
+    to (``<OUT stem>_meshes/<prim path>.<format>``). Raises XformtreeError for bad input
     (located), a missing mesh file, an output that exists, or a write failure; the output
     is then left as it was.
     """
@@ -170,7 +147,8 @@ def convert(
             "every opinion); convert writes USD from YAML, and YAML from USD",
             file=str(src),
         )
-    scene = load(src, **(reader_options or {}))
+    scene = load(src)
+    outputs.refuse_reads([out], outputs.ReadFiles(outputs.scene_files(scene)))
     refuse_missing_meshes(scene, "convert writes every mesh")
     result.warnings.extend(_finding_warnings(scene))
     protos: Mapping[str, PrototypeInfo] = (
