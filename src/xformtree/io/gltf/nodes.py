@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
-from itertools import chain
+from itertools import chain, repeat
+from operator import is_not, methodcaller
 from typing import Any
 
 import numpy as np
@@ -32,6 +33,7 @@ _BAD_CHARS = re.compile(r"[^A-Za-z0-9_.\-\n]")
 _NUMBER = (int, float)
 _NUMBER_TYPES = frozenset({int, float})
 _KEYS = ("translation", "rotation", "scale", "matrix")
+_MISSING = object()
 
 
 @dataclass
@@ -89,63 +91,55 @@ def _stack(doc: GltfDocument, key: str, rows: list[int], vals: list[Any], n: int
 
 
 @np.errstate(over="ignore", invalid="ignore")  # huge values: inf/nan, reported by check
+def _present(nodes: list[dict[str, Any]], key: str) -> tuple[list[int], list[Any]]:
+    """(indices, values) of the nodes that have ``key``."""
+    vals = list(map(methodcaller("get", key, _MISSING), nodes))
+    if vals.count(_MISSING) == len(vals):
+        return [], []
+    have = np.fromiter(map(is_not, vals, repeat(_MISSING)), dtype=bool, count=len(vals))
+    rows = np.flatnonzero(have).tolist()
+    if len(rows) == len(vals):
+        return rows, vals
+    return rows, [vals[i] for i in rows]
+
+
 def node_graph(doc: GltfDocument) -> NodeGraph:
     """Parents and static locals of every node of ``doc`` (see :class:`NodeGraph`).
 
-    One plain loop collects each property's values; everything else (type checks,
-    children, TRS) runs over all nodes at once."""
+    Each property's values are collected in one C-level pass; everything else (type
+    checks, children, TRS) runs over all nodes at once."""
     nodes = doc.items("nodes")
     n = len(nodes)
-    names: list[str | None] = [None] * n
     children: list[list[int]] = [[]] * n
-    meshes: list[int | None] = [None] * n
     findings: list[Finding] = []
-    trs: dict[str, tuple[list[int], list[Any]]] = {k: ([], []) for k in _KEYS}
-    t_rows, t_vals = trs["translation"]
-    r_rows, r_vals = trs["rotation"]
-    s_rows, s_vals = trs["scale"]
-    m_rows, m_vals = trs["matrix"]
-    kid_rows: list[int] = []
-    kid_lists: list[Any] = []
-    name_rows: list[int] = []
-    mesh_rows: list[int] = []
-    instanced: list[int] = []
     if set(map(type, nodes)) - {dict}:
         i = next(i for i, node in enumerate(nodes) if type(node) is not dict)
         raise doc.error(f"nodes[{i}]", f"expected an object, got {type(nodes[i]).__name__}")
-    for i, node in enumerate(nodes):
-        if "name" in node:
-            name_rows.append(i)
-        if "children" in node:
-            kid_rows.append(i)
-            kid_lists.append(node["children"])
-        if "translation" in node:
-            t_rows.append(i)
-            t_vals.append(node["translation"])
-        if "rotation" in node:
-            r_rows.append(i)
-            r_vals.append(node["rotation"])
-        if "scale" in node:
-            s_rows.append(i)
-            s_vals.append(node["scale"])
-        if "matrix" in node:
-            m_rows.append(i)
-            m_vals.append(node["matrix"])
-        if "mesh" in node:
-            mesh_rows.append(i)
-        if "extensions" in node:
-            instanced.append(i)
-    for i in name_rows:
-        name = nodes[i]["name"]
-        if not isinstance(name, str):
-            raise doc.error(f"nodes[{i}].name", f"expected a string, got {name!r}")
-        names[i] = name
+    # One C-level pass per property (map + dict.get), then the nodes that have it.
+    got = {k: _present(nodes, k) for k in (*_KEYS, "children", "extensions")}
+    trs = {k: got[k] for k in _KEYS}
+    kid_rows, kid_lists = got["children"]
+    instanced = got["extensions"][0]
+    names = list(map(methodcaller("get", "name"), nodes))
+    if not set(map(type, names)) <= {str, type(None)}:
+        i = next(i for i, v in enumerate(names) if v is not None and not isinstance(v, str))
+        raise doc.error(f"nodes[{i}].name", f"expected a string, got {names[i]!r}")
+    meshes = list(map(methodcaller("get", "mesh"), nodes))
     n_meshes = len(doc.items("meshes"))
-    for i in mesh_rows:
-        mesh = nodes[i]["mesh"]
-        if type(mesh) is not int or not 0 <= mesh < n_meshes:
-            raise doc.error(f"nodes[{i}].mesh", f"expected an index below {n_meshes}, got {mesh!r}")
-        meshes[i] = mesh
+    if meshes.count(None) != n:
+        ok = set(map(type, meshes)) <= {int, type(None)}
+        if ok:
+            m = np.array([-1 if v is None else v for v in meshes], dtype=np.int64)
+            ok = bool((m < n_meshes).all()) and bool((m[m != -1] >= 0).all())
+        if not ok:
+            i = next(
+                i
+                for i, v in enumerate(meshes)
+                if v is not None and (type(v) is not int or not 0 <= v < n_meshes)
+            )
+            raise doc.error(
+                f"nodes[{i}].mesh", f"expected an index below {n_meshes}, got {meshes[i]!r}"
+            )
     parent = _parents(doc, n, kid_rows, kid_lists, children, findings)
     authored: list[tuple[str, ...]] = [()] * n
     for k in _KEYS:

@@ -408,7 +408,7 @@ class _Walk:
         g = self.graph
         seg = segment_names(g.names, range(len(g.names)))
         for group in [roots, *(k for k in g.children if len(k) > 1)]:
-            names = [seg[c] for c in group]
+            names = list(map(seg.__getitem__, group))
             if len(set(names)) != len(names):
                 for c, name in zip(group, _unique(names, group), strict=True):
                     seg[c] = name
@@ -417,17 +417,20 @@ class _Walk:
         stack = roots[::-1]
         pstack = [-1] * len(roots)
         children = g.children
+        pop, ppop, push, ppush = stack.pop, pstack.pop, stack.extend, pstack.extend
+        add, padd = order.append, parents.append
+        f = 0
         while stack:
-            node = stack.pop()
-            f = len(order)
-            order.append(node)
-            parents.append(pstack.pop())
+            node = pop()
+            add(node)
+            padd(ppop())
             kids = children[node]
             if kids:
-                stack.extend(reversed(kids))
-                pstack.extend([f] * len(kids))
+                push(kids[::-1])
+                ppush([f] * len(kids))
+            f += 1
         self.nodes, self.parents = order, parents
-        self.names = [seg[i] for i in order]
+        self.names = list(map(seg.__getitem__, order))
         self.instance_of = [-1] * len(order)
         self.locals = g.local[np.asarray(order, dtype=np.int64)] if order else np.zeros((0, 4, 4))
         inst = set(g.instanced)
