@@ -6,7 +6,8 @@ A random tree of ``--nodes`` named nodes (each node's parent drawn uniformly fro
 before it, a few roots; translation, rotation and scale on every node, a matrix on every
 tenth), one small mesh on every hundredth node, and one animation (a LINEAR rotation
 channel on 1% of the nodes) is written once to a .glb (kept at ``--file``, regenerated
-when the node count differs). Then, each the best of ``--repeat`` runs:
+when the node count differs). Then, each the best of ``--repeat`` rounds in which the
+measured functions take turns:
 
 - ``floor``      ``json.loads`` of the JSON chunk plus a plain numpy read of every
                  animation accessor (``np.frombuffer`` on the BIN chunk): what any reader
@@ -132,14 +133,17 @@ def floor(path: Path) -> float:
     return total + len(doc["nodes"])
 
 
-def best(fn, repeat: int) -> float:
-    times = []
+def interleaved(fns: list, repeat: int) -> list[float]:
+    """Best time of each function over ``repeat`` rounds, the functions taking turns in
+    each round (on a shared machine the load drifts; taking turns exposes each to it)."""
+    best = [float("inf")] * len(fns)
     for _ in range(repeat):
-        gc.collect()
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        for k, fn in enumerate(fns):
+            gc.collect()
+            t0 = time.perf_counter()
+            fn()
+            best[k] = min(best[k], time.perf_counter() - t0)
+    return best
 
 
 def main() -> None:
@@ -154,9 +158,14 @@ def main() -> None:
         generate(path, args.nodes)
         meta.write_text(str(args.nodes))
     print(f"{path}: {args.nodes} nodes, {path.stat().st_size / 1e6:.1f} MB")
-    t_floor = best(lambda: floor(path), args.repeat)
-    t_ours = best(lambda: xformtree.load(path).world(), args.repeat)
-    t_anim = best(lambda: xformtree.load(path).world(1.7), args.repeat)
+    t_floor, t_ours, t_anim = interleaved(
+        [
+            lambda: floor(path),
+            lambda: xformtree.load(path).world(),
+            lambda: xformtree.load(path).world(1.7),
+        ],
+        args.repeat,
+    )
     import trimesh
 
     t0 = time.perf_counter()

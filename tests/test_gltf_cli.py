@@ -171,6 +171,7 @@ def test_bad_values_name_their_json_path(tmp_path: Path) -> None:
     for edit, where in (
         (lambda d: d["nodes"][3].__setitem__("rotation", [0, 0, 1]), "nodes[3].rotation"),
         (lambda d: d["nodes"][1].__setitem__("scale", [1, "2", 1]), "nodes[1].scale"),
+        (lambda d: d["nodes"][1].__setitem__("translation", [1, True, 1]), "nodes[1].translation"),
         (lambda d: d["nodes"][2]["matrix"].__setitem__(3, 1.0), "nodes[2].matrix"),
         # node 5 is a child of node 3 already: the second parent is the error
         (lambda d: d["nodes"][0]["children"].append(5), "nodes[3].children[0]"),

@@ -68,11 +68,16 @@ class GltfDocument:
     """One glTF file: ``json`` (the parsed document), ``file`` (its path) and the buffers,
     loaded on first use (:meth:`buffer`)."""
 
-    def __init__(self, file: str, doc: dict[str, Any], glb_bin: bytes | None) -> None:
+    def __init__(
+        self, file: str, doc: dict[str, Any], glb_bin: bytes | None, has_bools: bool = True
+    ) -> None:
         self.file = file
         self.json = doc
         self.glb_bin = glb_bin
+        #: False when the JSON text has no ``true``/``false``: no value can be a boolean
+        self.has_bools = has_bools
         self._buffers: dict[int, bytes] = {}
+        self._items: dict[str, list[Any]] = {}
 
     # ---- located errors ---------------------------------------------------------------------
 
@@ -82,9 +87,12 @@ class GltfDocument:
 
     def items(self, key: str) -> list[Any]:
         """The top-level array ``key`` (``nodes``, ``accessors``…), [] when absent."""
-        got = self.json.get(key, [])
-        if not isinstance(got, list):
-            raise self.error(key, f"expected an array, got {type(got).__name__}")
+        got = self._items.get(key)
+        if got is None:
+            got = self.json.get(key, [])
+            if not isinstance(got, list):
+                raise self.error(key, f"expected an array, got {type(got).__name__}")
+            self._items[key] = got
         return got
 
     def item(self, key: str, index: Any, where: str) -> dict[str, Any]:
@@ -356,10 +364,15 @@ def read_document(path: str | os.PathLike[str]) -> GltfDocument:
         data = fh.read()
     if data[:4] == b"glTF" or file.lower().endswith(".glb"):
         doc, binary = _parse_glb(data, file)
+        n = struct.unpack_from("<I", data, 12)[0]
+        text = memoryview(data)[20 : 20 + n]
     else:
         doc, binary = _parse_json(data, file, ""), None
+        text = memoryview(data)
+    raw = bytes(text) if len(text) < len(data) else data
+    has_bools = b"true" in raw or b"false" in raw
     asset = doc.get("asset")
     version = asset.get("version") if isinstance(asset, dict) else None
     if isinstance(version, str) and not version.startswith("2"):
         raise XformtreeError(f"glTF version {version}: only 2.x is read", file=file, prim="asset")
-    return GltfDocument(file, doc, binary)
+    return GltfDocument(file, doc, binary, has_bools)

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
-from itertools import chain, repeat
+from itertools import chain, compress, repeat
 from operator import is_not, methodcaller
 from typing import Any
 
@@ -42,7 +42,8 @@ class NodeGraph:
 
     ``translation`` (N, 3), ``rotation`` (N, 4) w x y z normalized, ``scale`` (N, 3);
     ``matrix`` (N, 4, 4) for the nodes in ``has_matrix`` (their TRS rows are the defaults);
-    ``local`` (N, 4, 4) each node's local matrix; ``authored`` per node the TRS keys it
+    ``local`` (N, 4, 4) each node's local matrix; ``authored`` per TRS key the nodes that
+    author it (:meth:`keys_of` gives one node's keys; for ``explain``)
     authors (for ``explain``)."""
 
     parent: IntArray
@@ -55,8 +56,12 @@ class NodeGraph:
     children: list[list[int]]
     meshes: list[int | None]
     findings: list[Finding] = field(default_factory=list)
-    authored: list[tuple[str, ...]] = field(default_factory=list)
+    authored: dict[str, NDArray[np.bool_]] = field(default_factory=dict)
     instanced: list[int] = field(default_factory=list)  # nodes with EXT_mesh_gpu_instancing
+
+    def keys_of(self, node: int) -> tuple[str, ...]:
+        """The TRS keys (translation, rotation, scale, matrix) node ``node`` authors."""
+        return tuple(k for k in _KEYS if k in self.authored and self.authored[k][node])
 
 
 def _numbers(doc: GltfDocument, where: str, value: Any, n: int) -> list[float]:
@@ -73,18 +78,21 @@ def _numbers(doc: GltfDocument, where: str, value: Any, n: int) -> list[float]:
 
 
 def _stack(doc: GltfDocument, key: str, rows: list[int], vals: list[Any], n: int) -> Array:
-    """(len(rows), n) float64 of the ``key`` values of nodes ``rows``: type and length
-    checks over all values at C speed (map/set), one flat numpy read; a per-node check
-    names the bad one otherwise."""
-    flat = chain.from_iterable(vals)
-    if (
-        set(map(type, vals)) == {list}
-        and set(map(len, vals)) == {n}
-        and set(map(type, chain.from_iterable(vals))) <= _NUMBER_TYPES
-    ):
-        arr = np.fromiter(flat, dtype=np.float64, count=len(vals) * n).reshape(len(vals), n)
-        if np.isfinite(arr).all():
-            return arr
+    """(len(rows), n) float64 of the ``key`` values of nodes ``rows``: lengths checked at
+    C speed (map/set), types by numpy's dtype (booleans, which numpy would take as
+    numbers, only when the file has a ``true``/``false`` at all); a per-node check names
+    the bad one otherwise."""
+    if set(map(type, vals)) == {list} and set(map(len, vals)) == {n}:
+        try:
+            arr = np.array(vals)  # strings or None give a non-numeric dtype
+        except (TypeError, ValueError):  # a nested list among the numbers
+            arr = np.zeros(0, dtype=object)
+        if (
+            arr.dtype.kind in "iuf"
+            and (not doc.has_bools or set(map(type, chain.from_iterable(vals))) <= _NUMBER_TYPES)
+            and np.isfinite(arr).all()
+        ):
+            return arr.astype(np.float64, copy=False)
     for i, v in zip(rows, vals, strict=True):
         _numbers(doc, f"nodes[{i}].{key}", v, n)
     return np.array(vals, dtype=np.float64).reshape(len(rows), n)
@@ -94,13 +102,13 @@ def _stack(doc: GltfDocument, key: str, rows: list[int], vals: list[Any], n: int
 def _present(nodes: list[dict[str, Any]], key: str) -> tuple[list[int], list[Any]]:
     """(indices, values) of the nodes that have ``key``."""
     vals = list(map(methodcaller("get", key, _MISSING), nodes))
-    if vals.count(_MISSING) == len(vals):
+    missing = vals.count(_MISSING)
+    if missing == len(vals):
         return [], []
-    have = np.fromiter(map(is_not, vals, repeat(_MISSING)), dtype=bool, count=len(vals))
-    rows = np.flatnonzero(have).tolist()
-    if len(rows) == len(vals):
-        return rows, vals
-    return rows, [vals[i] for i in rows]
+    if not missing:
+        return list(range(len(vals))), vals
+    rows = list(compress(range(len(vals)), map(is_not, vals, repeat(_MISSING))))
+    return rows, list(compress(vals, map(is_not, vals, repeat(_MISSING))))
 
 
 def node_graph(doc: GltfDocument) -> NodeGraph:
@@ -141,10 +149,10 @@ def node_graph(doc: GltfDocument) -> NodeGraph:
                 f"nodes[{i}].mesh", f"expected an index below {n_meshes}, got {meshes[i]!r}"
             )
     parent = _parents(doc, n, kid_rows, kid_lists, children, findings)
-    authored: list[tuple[str, ...]] = [()] * n
+    authored = {}
     for k in _KEYS:
-        for i in trs[k][0]:
-            authored[i] = (*authored[i], k)
+        authored[k] = np.zeros(n, dtype=bool)
+        authored[k][trs[k][0]] = True
     graph_instanced = [
         i
         for i in instanced
@@ -207,7 +215,7 @@ def node_graph(doc: GltfDocument) -> NodeGraph:
                 )
             )
         for i in rows:
-            extra = [k for k in authored[i] if k != "matrix"]
+            extra = [k for k in _KEYS[:3] if authored[k][i]]
             if extra:
                 findings.append(
                     Finding(
@@ -269,9 +277,11 @@ def _parents(
             else (f"expected a node index below {n}, got {int(kid[j])}")
         )
         raise doc.error(f"nodes[{i}].children[{k}]", what)
-    pairs = np.unique(np.stack([kid, owner]), axis=1, return_index=True)[1] if len(kid) else kid
-    keep = np.zeros(len(kid), dtype=bool)
-    keep[pairs] = True
+    keep = np.ones(len(kid), dtype=bool)
+    if len(kid) and (np.bincount(kid, minlength=n) > 1).any():  # a child listed again
+        pairs = np.unique(np.stack([kid, owner]), axis=1, return_index=True)[1]
+        keep[:] = False
+        keep[pairs] = True
     for j in np.flatnonzero(~keep).tolist():  # the same parent lists a child again
         i, k = _where(rows, lists, j)
         findings.append(

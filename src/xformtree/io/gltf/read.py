@@ -139,7 +139,7 @@ class GltfScene(Scene):
             return [Op("translate", tuple(t)), Op("orient", tuple(q)), Op("scale", tuple(s))]
         if g.has_matrix[node]:
             return [Op("matrix", tuple(map(tuple, g.local[node].tolist())))]
-        keys = g.authored[node]
+        keys = g.keys_of(node)
         ops = []
         if "translation" in keys:
             ops.append(Op("translate", tuple(g.translation[node].tolist())))
