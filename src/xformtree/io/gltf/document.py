@@ -350,7 +350,10 @@ def _parse_glb(data: bytes, file: str) -> tuple[dict[str, Any], bytes | None]:
         pos += 8 + size
     if not chunks or chunks[0][0] != CHUNK_JSON:
         raise XformtreeError("GLB: the first chunk is not the JSON chunk", file=file)
-    doc = _parse_json(chunks[0][1].rstrip(b" \x00"), file, "GLB JSON chunk: ")
+    text = chunks[0][1]
+    if text.endswith(b"\x00"):  # padding is spaces; tolerate writers that pad with zeros
+        text = text.rstrip(b" \x00")
+    doc = _parse_json(text, file, "GLB JSON chunk: ")
     binary = chunks[1][1] if len(chunks) > 1 and chunks[1][0] == CHUNK_BIN else None
     return doc, binary
 
@@ -364,13 +367,11 @@ def read_document(path: str | os.PathLike[str]) -> GltfDocument:
         data = fh.read()
     if data[:4] == b"glTF" or file.lower().endswith(".glb"):
         doc, binary = _parse_glb(data, file)
-        n = struct.unpack_from("<I", data, 12)[0]
-        text = memoryview(data)[20 : 20 + n]
+        start, end = 20, 20 + struct.unpack_from("<I", data, 12)[0]
     else:
         doc, binary = _parse_json(data, file, ""), None
-        text = memoryview(data)
-    raw = bytes(text) if len(text) < len(data) else data
-    has_bools = b"true" in raw or b"false" in raw
+        start, end = 0, len(data)
+    has_bools = data.find(b"true", start, end) >= 0 or data.find(b"false", start, end) >= 0
     asset = doc.get("asset")
     version = asset.get("version") if isinstance(asset, dict) else None
     if isinstance(version, str) and not version.startswith("2"):

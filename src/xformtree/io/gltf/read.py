@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 from ...errors import XformtreeError
 from ...scene.model import Finding, Frame, Scene
 from ...transform.ops import Op, trs_matrices
+from ..gcpause import gc_paused
 from .animation import AnimationSet, Channel, read_channels
 from .document import GltfDocument, read_document
 from .mesh import GltfMeshSource
@@ -323,6 +324,11 @@ def load_gltf_scene(
 ) -> GltfScene:
     """Read a glTF 2.0 file (.gltf or .glb) as a :class:`GltfScene` (see the module
     docstring). ``scene`` and ``animation`` pick a scene / animation by index or name."""
+    with gc_paused():  # the JSON and the frame lists are many containers and no cycles
+        return _load(path, scene, animation)
+
+
+def _load(path: str | os.PathLike[str], scene: Any, animation: Any) -> GltfScene:
     doc = read_document(path)
     graph = node_graph(doc)
     scene_index = _pick(doc, "scenes", scene, doc.json.get("scene"))
