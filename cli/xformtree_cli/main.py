@@ -64,6 +64,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "xformtree_cli.commands.apply:apply",
         "Bake world transforms into every mesh of a scene: a folder, --merge, or USD.",
     ),
+    "vec": ("xformtree_cli.commands.vec:vec", "Vector algebra: dot, cross, angle, cosines, apply."),
 }
 
 
