@@ -18,7 +18,7 @@ from xformtree.io.yaml.read import MAX_FRAMES, load_yaml_scene
 NAME_RULE = "expected a name matching [A-Za-z_][A-Za-z0-9_]*"
 FRAME_KEYS = (
     "name, instance, mesh, children, translate, rotate, rotate_order, orient, axis_angle, "
-    "euler, scale, pivot, ops, keyframes"
+    "euler, scale, pivot, ops, keyframes, interpolation"
 )
 TOP_KEYS = "name, parent, " + FRAME_KEYS[len("name, ") :]
 ROT_FORMS = "expected exactly one rotation form (rotate, orient, axis_angle or euler)"
@@ -50,13 +50,13 @@ CASES = [
     pytest.param(
         "- a\n",
         "1:1: the document: found a list of 1 item, expected a mapping with keys xformtree, "
-        "up_axis, meters_per_unit, prototypes, frames",
+        "up_axis, meters_per_unit, interpolation, prototypes, frames",
         id="root-not-mapping",
     ),
     pytest.param(
         "frame: []\n",
         "1:1: unknown key `frame` in the document (did you mean `frames`?): expected one of "
-        "xformtree, up_axis, meters_per_unit, prototypes, frames",
+        "xformtree, up_axis, meters_per_unit, interpolation, prototypes, frames",
         id="root-unknown-key",
     ),
     pytest.param(

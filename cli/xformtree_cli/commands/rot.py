@@ -69,6 +69,7 @@ class _RotGroup(click.Group):
     def format_usage(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
         formatter.write_usage(ctx.command_path, "[OPTIONS] SRC DST [VALUES]...")
         formatter.write_usage(ctx.command_path, "slerp [OPTIONS] Q1 Q2")
+        formatter.write_usage(ctx.command_path, "spline --times T,… --at T,… < QUATS")
         formatter.write_usage(ctx.command_path, "explain [OPTIONS] SRC [VALUES]...")
 
     def format_options(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
@@ -421,3 +422,8 @@ def _read_one_row(width: int, columns: Sequence[str]) -> np.ndarray:
     if len(values) != 1:
         raise XformtreeError(f"explain takes one rotation, got {len(values)} rows", file=_STDIN)
     return values[0]
+
+
+from .rot_spline import spline_command  # noqa: E402  (it uses this module's stdin helpers)
+
+rot.add_command(spline_command)

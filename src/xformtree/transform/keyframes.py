@@ -3,8 +3,9 @@
 A :class:`Track` is one animated frame: K keys at strictly increasing times, each channel
 (translate, rotation, scale, pivot) given at every key or not at all. At time t between two
 keys translate, scale and pivot interpolate linearly and the rotation by SLERP along the
-shortest arc (constant angular speed); outside the keys the values clamp to the first or
-last key. The local matrix is the TRS form ``T(t)·T(p)·R·S·T(-p)`` (see
+shortest arc (constant angular speed), or by squad through all keys for a track whose
+``interpolation`` is "squad" (continuous angular velocity); outside the keys the values
+clamp to the first or last key. The local matrix is the TRS form ``T(t)·T(p)·R·S·T(-p)`` (see
 :func:`xformtree.transform.ops.trs_matrices`). Rotations are unit quaternions w x y z. Times are in
 whatever unit the scene uses (frames, seconds); nothing here assumes one.
 
@@ -23,9 +24,10 @@ from numpy.typing import NDArray
 from ..errors import XformtreeError
 from ..rotation.quaternion import quat_normalize
 from ..rotation.slerp import slerp
+from ..rotation.squad import squad, squad_controls
 from .ops import trs_matrices
 
-__all__ = ["Track", "TrackSet", "sample_tracks"]
+__all__ = ["INTERPOLATIONS", "Track", "TrackSet", "sample_tracks"]
 
 Array = NDArray[np.float64]
 
@@ -35,7 +37,9 @@ class Track:
     """One keyed frame: K keys at strictly increasing ``times`` (K,).
 
     Channels are (K, 3) (rotation: (K, 4) quaternions w x y z) or None when not animated
-    (identity: translate 0, rotation 1, scale 1, pivot 0).
+    (identity: translate 0, rotation 1, scale 1, pivot 0). ``interpolation`` of the
+    rotation: "slerp" (per segment, shortest arc) or "squad" (smooth through all keys, see
+    :mod:`xformtree.rotation.squad`).
     """
 
     times: np.ndarray
@@ -43,7 +47,10 @@ class Track:
     rotation: np.ndarray | None = None
     scale: np.ndarray | None = None
     pivot: np.ndarray | None = None
+    interpolation: str = "slerp"
 
+
+INTERPOLATIONS = ("slerp", "squad")
 
 _CHANNELS = (("translate", 3, 0.0), ("rotation", 4, None), ("scale", 3, 1.0), ("pivot", 3, 0.0))
 
@@ -117,6 +124,7 @@ class TrackSet:
                     i = int(owner[e.index or 0])
                     raise XformtreeError(f"track {i}: {e.message}", index=i) from e
             self.values[name] = vals
+        self._squad = _squad_keys(tracks, self.times, self.values["rotation"], starts)
 
     @property
     def time_range(self) -> tuple[float, float] | None:
@@ -156,6 +164,8 @@ class TrackSet:
             a, b = v[j], v[j1]
             if name == "rotation":
                 out[name] = slerp(a, b, u)
+                if self._squad is not None:
+                    out[name] = self._squad.sample(out[name], j, j1, u)
             else:
                 out[name] = a + (b - a) * u[:, None]
         return out
@@ -166,6 +176,37 @@ class TrackSet:
             return np.empty((0, 4, 4))
         c = self.channels(time)
         return trs_matrices(c["translate"], c["rotation"], c["scale"], c["pivot"])
+
+
+class _SquadRotations:
+    """The squad tracks of a TrackSet: their indices and every key's control points."""
+
+    def __init__(self, which: np.ndarray, keys: Array, a: Array, b: Array) -> None:
+        self.which, self.keys, self.a, self.b = which, keys, a, b
+
+    def sample(self, rot: Array, j: np.ndarray, j1: np.ndarray, u: Array) -> Array:
+        """``rot`` (slerped, one row per track) with the squad tracks' rows replaced."""
+        w = self.which
+        out = rot.copy()
+        out[w] = squad(self.keys[j[w]], self.keys[j1[w]], self.a[j[w]], self.b[j1[w]], u[w])
+        return out
+
+
+def _squad_keys(
+    tracks: Sequence[Track], times: Array, rotation: Array, starts: np.ndarray
+) -> _SquadRotations | None:
+    kinds = [tr.interpolation for tr in tracks]
+    unknown = [i for i, k in enumerate(kinds) if k not in INTERPOLATIONS]
+    if unknown:
+        i = unknown[0]
+        raise XformtreeError(
+            f"track {i}: interpolation {kinds[i]!r}: expected one of {', '.join(INTERPOLATIONS)}",
+            index=i,
+        )
+    which = np.flatnonzero(np.array([k == "squad" for k in kinds], dtype=bool))
+    if which.size == 0:
+        return None
+    return _SquadRotations(which, *squad_controls(times, rotation, starts))
 
 
 def sample_tracks(tracks: Sequence[Track], time: float | None) -> np.ndarray:

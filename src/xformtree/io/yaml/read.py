@@ -40,7 +40,7 @@ from ...errors import XformtreeError
 from ...rotation.axis_angle import quat_from_axis_angle
 from ...rotation.euler import parse_seq, quat_from_euler
 from ...scene.model import Finding, Frame, Scene, _LazyFrame
-from ...transform.keyframes import Track
+from ...transform.keyframes import INTERPOLATIONS, Track
 from ...transform.ops import (
     KINDS,
     ROTATE_ORDERS,
@@ -65,7 +65,7 @@ _NAME_RE = re.compile(NAME_PATTERN)
 _NO = object()  # "key absent" (None is an authored null)
 _SINGULAR_RTOL = 3 * np.finfo(np.float64).eps
 
-_ROOT_KEYS = ("xformtree", "up_axis", "meters_per_unit", "prototypes", "frames")
+_ROOT_KEYS = ("xformtree", "up_axis", "meters_per_unit", "interpolation", "prototypes", "frames")
 _PROTO_KEYS = ("mesh", "children")
 _ROT_KEYS = ("rotate", "orient", "axis_angle", "euler")
 _TRS_KEYS = (
@@ -79,7 +79,16 @@ _TRS_KEYS = (
     "pivot",
 )
 _STATIC_TRS = tuple(k for k in _TRS_KEYS if k != "rotate_order")
-_FRAME_KEYS = ("name", "instance", "mesh", "children", *_TRS_KEYS, "ops", "keyframes")
+_FRAME_KEYS = (
+    "name",
+    "instance",
+    "mesh",
+    "children",
+    *_TRS_KEYS,
+    "ops",
+    "keyframes",
+    "interpolation",
+)
 _TOP_KEYS = ("name", "parent", *_FRAME_KEYS[1:])
 _KEY_KEYS = ("time", "translate", "rotate", "orient", "axis_angle", "euler", "scale", "pivot")
 _FRAME_SET = frozenset(_FRAME_KEYS)
@@ -383,6 +392,7 @@ class _Reader:
         self.top_defs: list[int] = []  # top-level entries of `frames`, in file order
         self.proto_size: dict[str, int] = {}
         self.mesh_paths: dict[str, str] = {}
+        self.interpolation = "slerp"  # the document's default for keyed frames
 
     # ---- locations and errors ------------------------------------------------------------
 
@@ -556,6 +566,7 @@ class _Reader:
                 ("frames",), f"frames: found {_describe(frames)}, expected a list of frames"
             )
 
+        self.interpolation = self._interpolation(data, None)
         self._read_prototypes(data.get("prototypes", _NO))
         n_authored = self._read_entries(frames, ("frames",), None, top=True)
         for p in self.protos.values():
@@ -725,6 +736,9 @@ class _Reader:
             if type(v) is not str or not v:
                 self._mesh_value(v, self._yp(d) + ("mesh",))  # the located error
             rec.mesh = v
+        if "interpolation" in e and "keyframes" not in e:
+            msg = "interpolation on a frame without keyframes: expected it only with `keyframes`"
+            raise self._err(d, ("interpolation",), msg, key=True)
         if "keyframes" in e:
             self._keyed_frame(e, d, rec)
         elif "ops" in e:
@@ -1038,8 +1052,17 @@ class _Reader:
                 "only with rotate keys (angles about X, Y, Z)",
                 key=True,
             )
-        rec.track = (len(keys), times, first_mask)
+        rec.track = (len(keys), times, first_mask, self._interpolation(e, d))
         rec.mask = first_mask
+
+    def _interpolation(self, e: dict, d: int | None) -> str:
+        """`interpolation:` of keyed frame ``d`` (default: the document's) or of the root."""
+        v = e.get("interpolation", self.interpolation)
+        if type(v) is not str or v not in INTERPOLATIONS:
+            msg = f"interpolation: found {_describe(v)}, expected {' or '.join(INTERPOLATIONS)}"
+            where = ("interpolation",)
+            raise self._at(where, msg) if d is None else self._err(d, where, msg)
+        return v
 
     # ---- ops -------------------------------------------------------------------------------
 
@@ -1704,7 +1727,7 @@ class _Reader:
                 )
             )
             if rec.track is not None:
-                k, times, mask = rec.track
+                k, times, mask, interpolation = rec.track
                 sl = slice(s, s + k)
                 tracks[d] = Track(
                     times=np.asarray(times, dtype=np.float64),
@@ -1712,6 +1735,7 @@ class _Reader:
                     rotation=Q[sl].copy() if mask & 2 else None,
                     scale=S[sl].copy() if mask & 4 else None,
                     pivot=P[sl].copy() if mask & 8 else None,
+                    interpolation=interpolation,
                 )
         return def_local, tracks, def_ops
 

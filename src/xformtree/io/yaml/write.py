@@ -157,6 +157,8 @@ def _keyframe_lines(tr: Track, indent: str, out: list[str]) -> None:
     times = np.asarray(tr.times, dtype=np.float64)
     chans = [(k, getattr(tr, k)) for k in ("translate", "rotation", "scale", "pivot")]
     chans = [(k, np.asarray(v, dtype=np.float64)) for k, v in chans if v is not None]
+    if tr.interpolation != "slerp":
+        out.append(f"{indent}interpolation: {tr.interpolation}")
     out.append(f"{indent}keyframes:")
     for j, t in enumerate(times.tolist()):
         parts = [f"time: {_num(t)}"]
