@@ -8,6 +8,7 @@ whose subcommands are ``slerp`` and ``explain``; any other first word is the con
 
 from __future__ import annotations
 
+import json
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -143,16 +144,38 @@ class _Output:
         self.convention = conv.describe(src, dst)
         self.matrix = dst == "matrix"
 
-    def header(self) -> str:
-        return _format.csv_header(self.columns) if self.fmt == "csv" else ""
+    layout: Any = None  # a ColumnLayout when streamed rows keep other columns
 
-    def rows(self, values: np.ndarray) -> str:
+    def header(self) -> str:
+        if self.fmt != "csv":
+            return ""
+        cols = self.layout.out_columns(self.columns) if self.layout else self.columns
+        return _format.csv_header(cols)
+
+    def rows(self, values: np.ndarray, raw: np.ndarray | None = None) -> str:
+        if self.layout is not None and self.layout.keep and raw is not None:
+            return self._kept_rows(values, raw)
         if self.fmt == "text":
             return _format.text_rows(values, self.precision)
         if self.fmt == "csv":
             return _format.csv_rows(values)
         shaped = values.reshape(-1, 3, 3) if self.matrix else values
         return _format.json_lines(shaped, self.key, {"convention": self.convention})
+
+    def _kept_rows(self, values: np.ndarray, raw: np.ndarray) -> str:
+        """Converted values with the kept columns in place (json: under "kept")."""
+        lay = self.layout
+        if self.fmt != "json":
+            return self.rows(lay.assemble(raw, values))
+        kept = list(lay.kept)
+        names = ", ".join(f"{json.dumps(lay.name(i))}: %r" for i in kept)
+        shape = (3, 3) if self.matrix else values.shape[1:]
+        conv = json.dumps({"convention": self.convention})[1:-1].replace("%", "%%")
+        template = (
+            f"{{{json.dumps(self.key)}: {_format._nested_template(shape)}, "
+            f'"kept": {{{names}}}, {conv}}}\n'
+        )
+        return _format._repeat(np.hstack([values, raw[:, kept]]), template)
 
     def document(self, row: np.ndarray) -> str:
         """One rotation given as arguments: json is one document, not JSON Lines."""
@@ -199,23 +222,34 @@ def _flag_warning(flags: np.ndarray, line_of: Any, text: str) -> None:
         warn(f"{_STDIN}:{first}: {text}{more}")
 
 
-def _convert_stream(src: str, dst: str, out: _Output, conv: Conventions) -> None:
+def _convert_stream(
+    src: str, dst: str, out: _Output, conv: Conventions, stream: dict[str, Any]
+) -> None:
+    from xformtree.io.columns import open_columns
+    from xformtree.rotation.continuity import Continuity
+
     rep = REPRESENTATIONS[src]
     _reading_hint()
+    layout, chunks = open_columns(
+        _stdin_source(), rep.width, name=_STDIN, labels=rep.columns(conv), **stream["columns"]
+    )
+    out.layout = layout
+    smooth = None
+    if stream["continuous"]:
+        smooth = Continuity(dst, conv.target_seq, degrees=conv.degrees)
     _write(out.header())
-    for chunk in iter_row_chunks(
-        _stdin_source(), rep.width, name=_STDIN, columns=rep.columns(conv)
-    ):
+    for chunk in chunks:
+        values = layout.pick(chunk.values)
         try:
-            res = convert_rotations(chunk.values, src, dst, conv)
+            res = convert_rotations(values, src, dst, conv)
         except XformtreeError as e:
             if e.index is None:
                 raise
             if e.index > 0:  # every good row before the bad one goes out first
-                good = convert_rotations(chunk.values[: e.index], src, dst, conv)
-                _write(out.rows(good.values))
+                good = convert_rotations(values[: e.index], src, dst, conv).values
+                _write(out.rows(smooth(good) if smooth else good, chunk.values[: e.index]))
             raise XformtreeError(e.message, file=_STDIN, line=chunk.line_of(e.index)) from None
-        _write(out.rows(res.values))
+        _write(out.rows(smooth(res.values) if smooth else res.values, chunk.values))
         if src == "matrix":
             _flag_warning(res.orthonormalized, chunk.line_of, f"matrix {_ORTHO_TEXT}")
         if dst == "euler":
@@ -251,6 +285,24 @@ _REPR_CHOICE = click.Choice(list(REPRESENTATIONS), case_sensitive=False)
 @click.argument("src", type=_REPR_CHOICE, metavar="SRC")
 @click.argument("dst", type=_REPR_CHOICE, metavar="DST")
 @click.argument("values", nargs=-1)
+@click.option("--header", is_flag=True, help="Stdin rows: skip one header line (column names).")
+@click.option(
+    "--columns",
+    metavar="A,B,…",
+    help="Stdin rows: the columns holding the values, by header name or 1-based index.",
+)
+@click.option(
+    "--keep",
+    is_flag=True,
+    help="Stdin rows: pass the other columns through, the converted values in place of "
+    "the picked ones (all columns must be numbers).",
+)
+@click.option(
+    "--continuous",
+    is_flag=True,
+    help="Stdin rows: Euler output unwrapped to the triple nearest the previous row's (no "
+    "±180° jumps); quaternion signs kept continuous (overrides canonical w >= 0).",
+)
 @format_option
 @precision_option
 @rotation_options()
@@ -261,6 +313,10 @@ def convert(
     src: str,
     dst: str,
     values: tuple[str, ...],
+    header: bool,
+    columns: str | None,
+    keep: bool,
+    continuous: bool,
     fmt: str,
     precision: int,
     conv: Conventions,
@@ -274,10 +330,18 @@ def convert(
     """
     src, dst = src.lower(), dst.lower()
     out = _Output(src, dst, fmt, precision, conv)
+    if values and (header or columns or keep or continuous):
+        raise click.UsageError(
+            "--header, --columns, --keep and --continuous apply to rows from stdin", ctx=ctx
+        )
+    if continuous and dst not in ("euler", "quat"):
+        raise click.UsageError("--continuous applies to euler and quat output", ctx=ctx)
     if values:
         _convert_one(ctx, src, dst, values, out, conv)
     else:
-        _convert_stream(src, dst, out, conv)
+        picked = columns.split(",") if columns else None
+        stream = {"columns": {"header": header, "columns": picked, "keep": keep}}
+        _convert_stream(src, dst, out, conv, {**stream, "continuous": continuous})
 
 
 # --- slerp -------------------------------------------------------------------------------

@@ -242,6 +242,7 @@ def iter_row_chunks(
     columns: Sequence[str] | None = None,
     chunk_bytes: int = CHUNK_BYTES,
     allow_nonfinite: bool = False,
+    first_line: int = 1,
 ) -> Iterator[RowChunk]:
     """Yield the rows of ``source`` as :class:`RowChunk` blocks, as soon as lines arrive.
 
@@ -250,11 +251,12 @@ def iter_row_chunks(
     lines become one chunk; a final line without a newline is parsed at end of input.
     Text is UTF-8 (a leading BOM is ignored). At the first bad line the good rows before
     it are yielded, then :class:`XformtreeError` is raised naming ``name:LINE``.
-    Empty chunks (only blank or comment lines) are not yielded.
+    Empty chunks (only blank or comment lines) are not yielded. ``first_line`` is the
+    line number of the source's first line (for a caller that has read a header itself).
     """
     read = _reader(source)
     pending = b""
-    next_line = 1
+    next_line = first_line
     first = True
     while True:
         data = read(chunk_bytes)

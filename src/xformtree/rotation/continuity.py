@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .euler import EulerSeq, parse_seq
 
-__all__ = ["euler_continuous", "quat_continuous"]
+__all__ = ["Continuity", "euler_continuous", "quat_continuous"]
 
 Array = NDArray[np.float64]
 
@@ -90,3 +90,29 @@ def euler_continuous(
     steps = _wrap(np.diff(chosen, axis=0), full)
     out = np.vstack([chosen[:1], chosen[:1] + np.cumsum(steps, axis=0)])
     return out[1:] if head else out
+
+
+class Continuity:
+    """Continuity across the chunks of a stream: ``Continuity("quat")`` or
+    ``Continuity("euler", seq, degrees=True)``; each call takes the next rows (n, 4) or
+    (n, 3) and returns them made continuous with everything before."""
+
+    def __init__(self, kind: str, seq: str | EulerSeq | None = None, *, degrees: bool = False):
+        if kind not in ("quat", "euler"):
+            raise ValueError(f"continuity applies to quat or euler rows, not {kind!r}")
+        if kind == "euler" and seq is None:
+            raise ValueError("euler continuity needs the Euler sequence")
+        self.kind, self.seq, self.degrees = kind, seq, degrees
+        self.last: Array | None = None
+
+    def __call__(self, rows: ArrayLike) -> Array:
+        arr = np.asarray(rows, dtype=np.float64)
+        if arr.shape[0] == 0:
+            return arr
+        if self.kind == "quat":
+            out = quat_continuous(arr, self.last)
+        else:
+            assert self.seq is not None
+            out = euler_continuous(arr, self.seq, degrees=self.degrees, previous=self.last)
+        self.last = out[-1].copy()
+        return out
