@@ -4,11 +4,16 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+# three.js for `xft view`, copied from the npm package (committed: rebuilt only when missing).
+THREE_JS := src/xformtree/view/three.module.min.js
 export OPENBLAS_NUM_THREADS ?= 1
 
-.PHONY: demo test lint bench fuzz clean
+.PHONY: demo test lint bench fuzz clean chromium
 
-$(STAMP): pyproject.toml
+$(THREE_JS):
+	sh scripts/vendor_three.sh
+
+$(STAMP): pyproject.toml | $(THREE_JS)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test,plot,dask]'
@@ -21,7 +26,13 @@ lint: $(STAMP)
 	$(BIN)/ruff check src cli tests bench
 	$(BIN)/ruff format --check --quiet src cli tests bench
 
-test: $(STAMP) lint
+# The viewer tests drive a headless Chromium: installed here when missing and root.
+chromium:
+	@command -v chromium >/dev/null 2>&1 || { [ "$$(id -u)" = 0 ] && \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium \
+		>/dev/null; } || echo "chromium is missing (not root): the viewer tests will be skipped"
+
+test: $(STAMP) lint chromium
 	$(BIN)/python -m pytest -q -p no:cacheprovider
 
 bench: $(STAMP)
@@ -29,6 +40,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/compose.py
 	$(BIN)/python bench/meshes.py
 	$(BIN)/python bench/usd.py
+	$(BIN)/python bench/view.py
 
 fuzz: $(STAMP)
 	HYPOTHESIS_PROFILE=fuzz XFORMTREE_FUZZ=$${XFORMTREE_FUZZ:-2000} $(BIN)/python -m pytest -q -p no:cacheprovider tests

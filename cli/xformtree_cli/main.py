@@ -65,6 +65,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "Bake world transforms into every mesh of a scene: a folder, --merge, or USD.",
     ),
     "vec": ("xformtree_cli.commands.vec:vec", "Vector algebra: dot, cross, angle, cosines, apply."),
+    "view": ("xformtree_cli.commands.view:view", "A self-contained HTML page to explore a scene."),
 }
 
 
