@@ -16,6 +16,7 @@ import json
 import os
 import re
 from importlib import resources
+from pathlib import Path
 
 from ..scene.model import Scene
 from .payload import MAX_SAMPLES, MAX_TRIANGLES, view_payload
@@ -101,9 +102,11 @@ def view_html(
 def write_view(
     scene: Scene, path: str | os.PathLike[str], *, samples: int | None = None, meshes: bool = True
 ) -> list[str]:
-    """Write the page atomically to ``path``; returns the warnings (see :func:`view_html`)."""
+    """Write the page atomically to ``path`` (its folder made if missing); returns the
+    warnings (see :func:`view_html`)."""
     from ..io.atomic import write_bytes
 
     page, warnings = view_html(scene, samples=samples, meshes=meshes)
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     write_bytes(path, page.encode("utf-8"))
     return warnings
