@@ -8,7 +8,6 @@ whose subcommands are ``slerp`` and ``explain``; any other first word is the con
 
 from __future__ import annotations
 
-import json
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -23,6 +22,7 @@ from xformtree.rotation.registry import REPRESENTATIONS, Conventions, convert_ro
 from ..errors import warn
 from ..options import debug_option, format_option, precision_option, rotation_options
 from ..render import format as _format
+from .rot_streams import StreamFlags, check_stream_flags, kept_json_rows, stream_options
 
 __all__ = ["rot"]
 
@@ -164,18 +164,11 @@ class _Output:
 
     def _kept_rows(self, values: np.ndarray, raw: np.ndarray) -> str:
         """Converted values with the kept columns in place (json: under "kept")."""
-        lay = self.layout
         if self.fmt != "json":
-            return self.rows(lay.assemble(raw, values))
-        kept = list(lay.kept)
-        names = ", ".join(f"{json.dumps(lay.name(i))}: %r" for i in kept)
+            return self.rows(self.layout.assemble(raw, values))
         shape = (3, 3) if self.matrix else values.shape[1:]
-        conv = json.dumps({"convention": self.convention})[1:-1].replace("%", "%%")
-        template = (
-            f"{{{json.dumps(self.key)}: {_format._nested_template(shape)}, "
-            f'"kept": {{{names}}}, {conv}}}\n'
-        )
-        return _format._repeat(np.hstack([values, raw[:, kept]]), template)
+        extra = {"convention": self.convention}
+        return kept_json_rows(values, raw, self.layout, self.key, shape, extra)
 
     def document(self, row: np.ndarray) -> str:
         """One rotation given as arguments: json is one document, not JSON Lines."""
@@ -223,7 +216,7 @@ def _flag_warning(flags: np.ndarray, line_of: Any, text: str) -> None:
 
 
 def _convert_stream(
-    src: str, dst: str, out: _Output, conv: Conventions, stream: dict[str, Any]
+    src: str, dst: str, out: _Output, conv: Conventions, stream: StreamFlags
 ) -> None:
     from xformtree.io.columns import open_columns
     from xformtree.rotation.continuity import Continuity
@@ -231,11 +224,11 @@ def _convert_stream(
     rep = REPRESENTATIONS[src]
     _reading_hint()
     layout, chunks = open_columns(
-        _stdin_source(), rep.width, name=_STDIN, labels=rep.columns(conv), **stream["columns"]
+        _stdin_source(), rep.width, name=_STDIN, labels=rep.columns(conv), **stream.columns_kwargs()
     )
     out.layout = layout
     smooth = None
-    if stream["continuous"]:
+    if stream.continuous:
         smooth = Continuity(dst, conv.target_seq, degrees=conv.degrees)
     _write(out.header())
     for chunk in chunks:
@@ -285,24 +278,7 @@ _REPR_CHOICE = click.Choice(list(REPRESENTATIONS), case_sensitive=False)
 @click.argument("src", type=_REPR_CHOICE, metavar="SRC")
 @click.argument("dst", type=_REPR_CHOICE, metavar="DST")
 @click.argument("values", nargs=-1)
-@click.option("--header", is_flag=True, help="Stdin rows: skip one header line (column names).")
-@click.option(
-    "--columns",
-    metavar="A,B,…",
-    help="Stdin rows: the columns holding the values, by header name or 1-based index.",
-)
-@click.option(
-    "--keep",
-    is_flag=True,
-    help="Stdin rows: pass the other columns through, the converted values in place of "
-    "the picked ones (all columns must be numbers).",
-)
-@click.option(
-    "--continuous",
-    is_flag=True,
-    help="Stdin rows: Euler output unwrapped to the triple nearest the previous row's (no "
-    "±180° jumps); quaternion signs kept continuous (overrides canonical w >= 0).",
-)
+@stream_options
 @format_option
 @precision_option
 @rotation_options()
@@ -313,10 +289,7 @@ def convert(
     src: str,
     dst: str,
     values: tuple[str, ...],
-    header: bool,
-    columns: str | None,
-    keep: bool,
-    continuous: bool,
+    stream: StreamFlags,
     fmt: str,
     precision: int,
     conv: Conventions,
@@ -330,18 +303,11 @@ def convert(
     """
     src, dst = src.lower(), dst.lower()
     out = _Output(src, dst, fmt, precision, conv)
-    if values and (header or columns or keep or continuous):
-        raise click.UsageError(
-            "--header, --columns, --keep and --continuous apply to rows from stdin", ctx=ctx
-        )
-    if continuous and dst not in ("euler", "quat"):
-        raise click.UsageError("--continuous applies to euler and quat output", ctx=ctx)
+    check_stream_flags(ctx, stream, bool(values), dst)
     if values:
         _convert_one(ctx, src, dst, values, out, conv)
     else:
-        picked = columns.split(",") if columns else None
-        stream = {"columns": {"header": header, "columns": picked, "keep": keep}}
-        _convert_stream(src, dst, out, conv, {**stream, "continuous": continuous})
+        _convert_stream(src, dst, out, conv, stream)
 
 
 # --- slerp -------------------------------------------------------------------------------

@@ -7,6 +7,7 @@ import numpy as np
 
 from xformtree.errors import XformtreeError
 from xformtree.io.textrows import iter_row_chunks, parse_number
+from xformtree.rotation.registry import Conventions
 
 from ..options import debug_option, format_option, precision_option, rotation_options
 from ..render import format as _format
@@ -49,7 +50,7 @@ def _numbers(ctx: click.Context, param: click.Parameter, value: str | None) -> n
 @rotation_options("xyzw", "no_canonical")
 @debug_option
 def spline_command(
-    times: np.ndarray, at: np.ndarray, fmt: str, precision: int, conv: object
+    times: np.ndarray, at: np.ndarray, fmt: str, precision: int, conv: Conventions
 ) -> None:
     """Squad (smooth, through every key) of quaternion keys on stdin; rows t,w,x,y,z.
 
@@ -71,7 +72,7 @@ def spline_command(
 
     from .rot import _stdin_source, _write
 
-    xyzw, canonical = conv.xyzw, conv.canonical  # type: ignore[attr-defined]
+    xyzw, canonical = conv.xyzw, conv.canonical
     order = ["x", "y", "z", "w"] if xyzw else ["w", "x", "y", "z"]
     chunks = []
     for c in iter_row_chunks(_stdin_source(), 4, name=_STDIN, columns=order):

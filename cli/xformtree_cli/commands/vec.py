@@ -133,7 +133,10 @@ class _Printer:
         return _format.json_document({self.op.key: value, "convention": self.convention})
 
 
-def _run(ctx: click.Context, name: str, tokens: Sequence[str], fmt: str, precision: int, **kw: Any):
+def _run(
+    ctx: click.Context, name: str, tokens: Sequence[str], fmt: str, precision: int, **kw: Any
+) -> None:
+    """Run subcommand ``name`` on the argument tokens, or on stdin rows when there are none."""
     op = _ops(**kw)[name]
     width = len(op.inputs)
     convention = {"vectors": "column", "handedness": "right"}
@@ -270,7 +273,9 @@ def cosines(
 @precision_option
 @debug_option
 @click.pass_context
-def apply(ctx: click.Context, values: tuple[str, ...], points: bool, fmt: str, precision: int):
+def apply(
+    ctx: click.Context, values: tuple[str, ...], points: bool, fmt: str, precision: int
+) -> None:
     """Rows x y z through the 4x4 M4: p' = M·p (16 numbers, row by row, column vectors).
 
     M4 is 16 numbers (translation in the last column; last row 0 0 0 1), then either one
