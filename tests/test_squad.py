@@ -239,6 +239,30 @@ def test_yaml_roundtrip_keeps_squad(tmp_path):
     np.testing.assert_allclose(load(out).world(5.0), load(src).world(5.0), atol=1e-12)
 
 
+def test_usd_convert_refuses_squad_keys(tmp_path):
+    """USD has no squad: converting the keys would silently become slerp, so it is refused;
+    the scene at one time converts (and USD agrees with the squad sample)."""
+    from pxr import Usd, UsdGeom
+
+    src = _yaml(tmp_path, "interpolation: squad\n", "")
+    out = tmp_path / "s.usda"
+    proc = subprocess.run([str(XFT), "convert", str(src), str(out)], capture_output=True, text=True)
+    assert proc.returncode == 1 and "no USD form" in proc.stderr, proc.stderr
+    assert not out.exists()
+    proc = subprocess.run(
+        [str(XFT), "convert", str(src), str(out), "--time", "2"], capture_output=True, text=True
+    )
+    assert proc.returncode == 0, proc.stderr
+    stage = Usd.Stage.Open(str(out))
+    got = np.array(
+        UsdGeom.XformCache(Usd.TimeCode.Default()).GetLocalToWorldTransform(
+            stage.GetPrimAtPath("/a")
+        )
+    ).T
+    ref = rot(SquadKeys(TIMES, KEYS).sample([2.0]))[0].as_matrix()
+    np.testing.assert_allclose(got[:3, :3], ref, atol=1e-9)
+
+
 # --- xft rot spline ------------------------------------------------------------------------
 
 

@@ -18,6 +18,7 @@ import re
 from importlib import resources
 from pathlib import Path
 
+from ..errors import XformtreeError
 from ..scene.model import Scene
 from .payload import MAX_SAMPLES, MAX_TRIANGLES, view_payload
 
@@ -102,11 +103,18 @@ def view_html(
 def write_view(
     scene: Scene, path: str | os.PathLike[str], *, samples: int | None = None, meshes: bool = True
 ) -> list[str]:
-    """Write the page atomically to ``path`` (its folder made if missing); returns the
-    warnings (see :func:`view_html`)."""
+    """Write the page atomically to ``path`` (its folder made if missing; never over the
+    scene or its meshes); returns the warnings (see :func:`view_html`)."""
     from ..io.atomic import write_bytes
 
+    out = Path(path).resolve()
+    inputs = [scene.source, *(f.mesh for f in scene.frames)]
+    if any(p and not p.startswith("usd:") and Path(p).resolve() == out for p in inputs):
+        raise XformtreeError(
+            "the output is one of the scene's own files: expected a new .html path",
+            file=str(path),
+        )
     page, warnings = view_html(scene, samples=samples, meshes=meshes)
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    out.parent.mkdir(parents=True, exist_ok=True)
     write_bytes(path, page.encode("utf-8"))
     return warnings

@@ -204,6 +204,11 @@ def _keyed_ops(track: Track, time: float | None) -> list[UsdOp]:
             return UsdOp(kind, chans[name])
 
     else:
+        if track.interpolation != "slerp" and track.rotation is not None:
+            raise XformtreeError(
+                f"{track.interpolation} rotation keys have no USD form (USD slerps orient "
+                "samples): expected the scene written at one time"
+            )
         chans = {k: getattr(track, k) for k in ("translate", "rotation", "scale", "pivot")}
 
         def op(kind: str, name: str) -> UsdOp:
