@@ -239,6 +239,17 @@ def test_yaml_roundtrip_keeps_squad(tmp_path):
     np.testing.assert_allclose(load(out).world(5.0), load(src).world(5.0), atol=1e-12)
 
 
+def test_explain_follows_squad(tmp_path):
+    """explain's running product is the world matrix for a squad frame too."""
+    from xformtree.scene.queries import explain_chain
+
+    scene = load(_yaml(tmp_path, "interpolation: squad\n", ""))
+    for t in (0.5, 2.0, 8.0):
+        chain = explain_chain(scene, "/a/b", t)
+        np.testing.assert_allclose(chain.nodes[-1].running, scene.world(t)[1], atol=1e-12)
+        assert "squad" in chain.nodes[0].notes[0]
+
+
 def test_usd_convert_refuses_squad_keys(tmp_path):
     """USD has no squad: converting the keys would silently become slerp, so it is refused;
     the scene at one time converts (and USD agrees with the squad sample)."""

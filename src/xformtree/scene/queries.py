@@ -267,7 +267,8 @@ def _steps(ops: Sequence[Op]) -> list[OpStep]:
 
 def _track_ops(frame: Any, time: float | None) -> tuple[list[Op], str]:
     """TRS ops of a keyed frame at ``time`` (channels interpolated as SPEC.md says:
-    translate, scale, pivot linearly, rotation by SLERP, times clamped), and a note."""
+    translate, scale, pivot linearly, rotation by SLERP or squad, times clamped), and a
+    note."""
     from ..rotation.slerp import slerp
     from ..transform.ops import Op, trs_ops
 
@@ -286,10 +287,15 @@ def _track_ops(frame: Any, time: float | None) -> tuple[list[Op], str]:
 
     rotation_op = None
     if track.rotation is not None:
-        q = slerp(track.rotation[k], track.rotation[k1], u)
+        if track.interpolation == "squad":
+            from ..rotation.squad import SquadKeys
+
+            q = SquadKeys(times, track.rotation).sample([t])[0]
+        else:
+            q = slerp(track.rotation[k], track.rotation[k1], u)
         rotation_op = Op("orient", tuple(np.asarray(q).tolist()))
     ops = trs_ops(lerp(track.translate), rotation_op, lerp(track.scale), lerp(track.pivot))
-    note = f"keyframed: sampled at t = {t:g}"
+    note = f"keyframed ({track.interpolation}): sampled at t = {t:g}"
     if time is None:
         note += " (its first key; --time picks another)"
     elif t != float(time):
