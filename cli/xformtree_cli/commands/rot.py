@@ -22,6 +22,7 @@ from xformtree.rotation.registry import REPRESENTATIONS, Conventions, convert_ro
 from ..errors import warn
 from ..options import debug_option, format_option, precision_option, rotation_options
 from ..render import format as _format
+from .rot_streams import StreamFlags, check_stream_flags, kept_json_rows, stream_options
 
 __all__ = ["rot"]
 
@@ -69,6 +70,7 @@ class _RotGroup(click.Group):
     def format_usage(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
         formatter.write_usage(ctx.command_path, "[OPTIONS] SRC DST [VALUES]...")
         formatter.write_usage(ctx.command_path, "slerp [OPTIONS] Q1 Q2")
+        formatter.write_usage(ctx.command_path, "spline --times T,… --at T,… < QUATS")
         formatter.write_usage(ctx.command_path, "explain [OPTIONS] SRC [VALUES]...")
 
     def format_options(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
@@ -142,16 +144,31 @@ class _Output:
         self.convention = conv.describe(src, dst)
         self.matrix = dst == "matrix"
 
-    def header(self) -> str:
-        return _format.csv_header(self.columns) if self.fmt == "csv" else ""
+    layout: Any = None  # a ColumnLayout when streamed rows keep other columns
 
-    def rows(self, values: np.ndarray) -> str:
+    def header(self) -> str:
+        if self.fmt != "csv":
+            return ""
+        cols = self.layout.out_columns(self.columns) if self.layout else self.columns
+        return _format.csv_header(cols)
+
+    def rows(self, values: np.ndarray, raw: np.ndarray | None = None) -> str:
+        if self.layout is not None and self.layout.keep and raw is not None:
+            return self._kept_rows(values, raw)
         if self.fmt == "text":
             return _format.text_rows(values, self.precision)
         if self.fmt == "csv":
             return _format.csv_rows(values)
         shaped = values.reshape(-1, 3, 3) if self.matrix else values
         return _format.json_lines(shaped, self.key, {"convention": self.convention})
+
+    def _kept_rows(self, values: np.ndarray, raw: np.ndarray) -> str:
+        """Converted values with the kept columns in place (json: under "kept")."""
+        if self.fmt != "json":
+            return self.rows(self.layout.assemble(raw, values))
+        shape = (3, 3) if self.matrix else values.shape[1:]
+        extra = {"convention": self.convention}
+        return kept_json_rows(values, raw, self.layout, self.key, shape, extra)
 
     def document(self, row: np.ndarray) -> str:
         """One rotation given as arguments: json is one document, not JSON Lines."""
@@ -198,23 +215,34 @@ def _flag_warning(flags: np.ndarray, line_of: Any, text: str) -> None:
         warn(f"{_STDIN}:{first}: {text}{more}")
 
 
-def _convert_stream(src: str, dst: str, out: _Output, conv: Conventions) -> None:
+def _convert_stream(
+    src: str, dst: str, out: _Output, conv: Conventions, stream: StreamFlags
+) -> None:
+    from xformtree.io.columns import open_columns
+    from xformtree.rotation.continuity import Continuity
+
     rep = REPRESENTATIONS[src]
     _reading_hint()
+    layout, chunks = open_columns(
+        _stdin_source(), rep.width, name=_STDIN, labels=rep.columns(conv), **stream.columns_kwargs()
+    )
+    out.layout = layout
+    smooth = None
+    if stream.continuous:
+        smooth = Continuity(dst, conv.target_seq, degrees=conv.degrees)
     _write(out.header())
-    for chunk in iter_row_chunks(
-        _stdin_source(), rep.width, name=_STDIN, columns=rep.columns(conv)
-    ):
+    for chunk in chunks:
+        values = layout.pick(chunk.values)
         try:
-            res = convert_rotations(chunk.values, src, dst, conv)
+            res = convert_rotations(values, src, dst, conv)
         except XformtreeError as e:
             if e.index is None:
                 raise
             if e.index > 0:  # every good row before the bad one goes out first
-                good = convert_rotations(chunk.values[: e.index], src, dst, conv)
-                _write(out.rows(good.values))
+                good = convert_rotations(values[: e.index], src, dst, conv).values
+                _write(out.rows(smooth(good) if smooth else good, chunk.values[: e.index]))
             raise XformtreeError(e.message, file=_STDIN, line=chunk.line_of(e.index)) from None
-        _write(out.rows(res.values))
+        _write(out.rows(smooth(res.values) if smooth else res.values, chunk.values))
         if src == "matrix":
             _flag_warning(res.orthonormalized, chunk.line_of, f"matrix {_ORTHO_TEXT}")
         if dst == "euler":
@@ -250,6 +278,7 @@ _REPR_CHOICE = click.Choice(list(REPRESENTATIONS), case_sensitive=False)
 @click.argument("src", type=_REPR_CHOICE, metavar="SRC")
 @click.argument("dst", type=_REPR_CHOICE, metavar="DST")
 @click.argument("values", nargs=-1)
+@stream_options
 @format_option
 @precision_option
 @rotation_options()
@@ -260,6 +289,7 @@ def convert(
     src: str,
     dst: str,
     values: tuple[str, ...],
+    stream: StreamFlags,
     fmt: str,
     precision: int,
     conv: Conventions,
@@ -273,10 +303,11 @@ def convert(
     """
     src, dst = src.lower(), dst.lower()
     out = _Output(src, dst, fmt, precision, conv)
+    check_stream_flags(ctx, stream, bool(values), dst)
     if values:
         _convert_one(ctx, src, dst, values, out, conv)
     else:
-        _convert_stream(src, dst, out, conv)
+        _convert_stream(src, dst, out, conv, stream)
 
 
 # --- slerp -------------------------------------------------------------------------------
@@ -421,3 +452,8 @@ def _read_one_row(width: int, columns: Sequence[str]) -> np.ndarray:
     if len(values) != 1:
         raise XformtreeError(f"explain takes one rotation, got {len(values)} rows", file=_STDIN)
     return values[0]
+
+
+from .rot_spline import spline_command  # noqa: E402  (it uses this module's stdin helpers)
+
+rot.add_command(spline_command)
