@@ -4,7 +4,11 @@
 - click usage errors (unknown option, wrong count, not a number, unknown --order) -> the
   usage line and ``xformtree: error: …``, exit 2
 - ``OSError`` (missing file, permission) -> ``xformtree: error: …``, exit 1
-- Ctrl-C -> exit 130, no traceback; a closed stdout (``| head``) -> quiet (SIGPIPE restored)
+- Ctrl-C -> ``xformtree: interrupted``, exit 130, no traceback (also in forked workers and
+  during clean-up: see ``entry``); a reader that goes away (``| head``) -> quiet (SIGPIPE
+  restored); a stdout closed from the start (``>&-``) -> one error line, exit 1
+- Python warnings that are not ours (numpy's RuntimeWarning) -> one warning line, no source
+  path
 - anything else is a bug: a one-line message and exit 1, the traceback with ``--debug``
   (or ``XFORMTREE_DEBUG=1``), which also re-raises the data and file errors above (usage
   errors stay plain: their traceback would only show click's parser).
@@ -14,11 +18,13 @@ Messages go to stderr only; warnings are ``xformtree: warning: …``.
 
 from __future__ import annotations
 
+import errno
+import io
 import os
 import signal
 import sys
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import click
@@ -65,11 +71,10 @@ def _show_warning(
 
     if issubclass(category, XformtreeWarning):
         warn(str(message))
+    elif issubclass(category, RuntimeWarning):  # numpy's floating-point warnings
+        warn(f"numerical problem in the computation: {message}")
     else:
-        _default_showwarning(message, category, filename, lineno, file, line)
-
-
-_default_showwarning = warnings.showwarning
+        warn(f"{category.__name__}: {message}")
 
 
 def _restore_sigpipe() -> None:
@@ -93,17 +98,74 @@ def _usage_error(e: click.UsageError) -> None:
     error(e.format_message())
 
 
-def run(invoke: Callable[[], Any], *, real_process: bool) -> int:
+class _ClosedStdout(io.TextIOBase):
+    """Stands in for a stdout the caller closed: any write is an OSError (exit 1)."""
+
+    def writable(self) -> bool:
+        return True
+
+    def write(self, text: str) -> int:
+        raise OSError(errno.EBADF, "standard output is closed: nothing can be printed")
+
+    def flush(self) -> None:
+        pass
+
+
+_main_pid = -1
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    """SIGINT while a command runs: KeyboardInterrupt in the main process (clean-up code
+    runs, then ``run`` reports it); a forked worker just ends (its parent reports)."""
+    if os.getpid() != _main_pid:
+        os._exit(EXIT_INTERRUPT)
+    raise KeyboardInterrupt
+
+
+def _exit_at_once(signum: int, frame: Any) -> None:
+    """SIGINT once the outcome is decided (reporting, shutdown): end quietly, status 130."""
+    if os.getpid() == _main_pid:
+        try:
+            os.write(2, b"xformtree: interrupted\n")
+        except OSError:
+            pass
+    os._exit(EXIT_INTERRUPT)
+
+
+def run(
+    invoke: Callable[[], Any], *, real_process: bool, closed_streams: Sequence[int] = ()
+) -> int:
     """Call ``invoke`` (a click ``main`` in non-standalone mode) and return the exit code.
 
-    ``real_process``: running as the console script (restore SIGPIPE, route library
-    warnings); False under click's test runner, which must not change process state.
+    ``real_process``: running as the console script (signals, warnings, closed streams);
+    False under click's test runner, which must not change process state.
+    ``closed_streams``: the standard file descriptors the caller had closed.
     """
-    from xformtree.errors import XformtreeError
-
+    global _main_pid
     if real_process:
+        _main_pid = os.getpid()
+        signal.signal(signal.SIGINT, _interrupt)
         _restore_sigpipe()
         warnings.showwarning = _show_warning
+        if 1 in closed_streams or sys.stdout is None:
+            sys.stdout = _ClosedStdout()
+    try:
+        try:
+            return _run(invoke)
+        finally:
+            if real_process:  # from here on a Ctrl-C cannot interrupt half a report
+                signal.signal(signal.SIGINT, _exit_at_once)
+    except KeyboardInterrupt:
+        if real_process:
+            signal.signal(signal.SIGINT, _exit_at_once)
+            _silence_stdout()  # no half-written row is flushed at exit
+        click.echo("xformtree: interrupted", err=True)
+        return EXIT_INTERRUPT
+
+
+def _run(invoke: Callable[[], Any]) -> int:
+    from xformtree.errors import XformtreeError
+
     try:
         rv = invoke()
         return rv if isinstance(rv, int) else 0
@@ -116,16 +178,17 @@ def run(invoke: Callable[[], Any], *, real_process: bool) -> int:
         _usage_error(e)
         return e.exit_code
     except click.exceptions.Abort as e:
-        if debug_enabled() and not isinstance(e.__cause__, KeyboardInterrupt):
+        if isinstance(e.__cause__, KeyboardInterrupt):
+            raise e.__cause__ from None
+        if debug_enabled():
             raise
-        return EXIT_INTERRUPT if isinstance(e.__cause__, KeyboardInterrupt) else EXIT_DATA
+        error("aborted")
+        return EXIT_DATA
     except click.ClickException as e:
         if debug_enabled():
             raise
         error(e.format_message())
         return e.exit_code
-    except KeyboardInterrupt:
-        return EXIT_INTERRUPT
     except BrokenPipeError:
         # Only reached where SIGPIPE cannot be restored: silence the final flush.
         _silence_stdout()

@@ -9,6 +9,8 @@ Errors and exit codes are handled once, in ``_errors.run``.
 from __future__ import annotations
 
 import importlib
+import os
+import sys
 from collections.abc import Sequence
 from typing import Any
 
@@ -100,15 +102,35 @@ class XformtreeGroup(click.Group):
         prog_name: str | None = None,
         complete_var: str | None = None,
         standalone_mode: bool = True,
+        closed_streams: Sequence[int] = (),
         **extra: Any,
     ) -> Any:
         if not standalone_mode:
             return super().main(args, prog_name, complete_var, False, **extra)
         code = run(
-            lambda: super(XformtreeGroup, self).main(args, prog_name, complete_var, False, **extra),
+            lambda: self._invoke(args, prog_name, complete_var, **extra),
             real_process=args is None,
+            closed_streams=closed_streams,
         )
         raise SystemExit(code)
+
+    def _invoke(
+        self,
+        args: Sequence[str] | None,
+        prog_name: str | None,
+        complete_var: str | None,
+        **extra: Any,
+    ) -> Any:
+        """click's ``main`` minus its own Ctrl-C handling (a bare blank line on stderr)."""
+        args = sys.argv[1:] if args is None else list(args)
+        if prog_name is None:
+            prog_name = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else "xft"
+        self._main_shell_completion(extra, prog_name, complete_var)
+        try:
+            with self.make_context(prog_name, args, **extra) as ctx:
+                return self.invoke(ctx)
+        except click.exceptions.Exit as e:
+            return e.exit_code
 
 
 @click.group(

@@ -26,6 +26,7 @@ FORMATS = ("text", "json", "csv")
 
 __all__ = [
     "FORMATS",
+    "Command",
     "ROTATION_FLAGS",
     "debug_option",
     "euler_order_option",
@@ -39,9 +40,24 @@ __all__ = [
 ]
 
 
-def format_option(f: F | None = None, *, choices: tuple[str, ...] = FORMATS) -> Any:
-    """``--format`` (text by default), passed as ``fmt``; ``choices`` narrows the list
-    for commands whose output has no csv form (``@format_option(choices=(...))``)."""
+def _format_help(choices: tuple[str, ...], rounded: bool) -> str:
+    parts = {
+        "text": "text for people" + (" (rounded, see --precision)" if rounded else ""),
+        "json": "json (one document, or JSON Lines for streamed rows)",
+        "csv": "csv (with a header)",
+    }
+    listed = [parts[c] for c in choices]
+    exact = [c for c in choices if c != "text"]
+    tail = f"; {' and '.join(exact)} at full precision" if exact else ""
+    return "; ".join(listed) + tail + "."
+
+
+def format_option(
+    f: F | None = None, *, choices: tuple[str, ...] = FORMATS, rounded: bool = True
+) -> Any:
+    """``--format`` (text by default), passed as ``fmt``; ``choices`` lists exactly what
+    the command writes (``@format_option(choices=("text", "json"))``), and the help
+    text names only those; ``rounded=False`` for commands whose text has no --precision."""
 
     def decorate(g: F) -> F:
         return click.option(
@@ -50,8 +66,7 @@ def format_option(f: F | None = None, *, choices: tuple[str, ...] = FORMATS) -> 
             type=click.Choice(choices),
             default="text",
             show_default=True,
-            help="text for people (rounded); json (one document, or JSON Lines for streamed "
-            "rows) and csv (with a header) at full precision.",
+            help=_format_help(choices, rounded),
         )(g)
 
     return decorate(f) if f is not None else decorate
@@ -65,8 +80,43 @@ def precision_option(f: F) -> F:
         default=6,
         show_default=True,
         metavar="N",
-        help="Decimals in text output (trailing zeros trimmed).",
+        help="Decimals in text output: text rounds to 6 decimals unless N is given "
+        "(trailing zeros trimmed); json and csv are never rounded.",
     )(f)
+
+
+class Command(click.Command):
+    """A command that refuses an option given twice (usage error, exit 2) instead of
+    silently keeping the last value; options declared ``multiple=True`` append."""
+
+    def make_parser(self, ctx: click.Context) -> Any:
+        parser = super().make_parser(ctx)
+        parse = parser.parse_args
+
+        def parse_args(args: list[str]) -> Any:
+            opts, largs, order = parse(args)
+            refuse_repeated(ctx, order)
+            return opts, largs, order
+
+        parser.parse_args = parse_args
+        return parser
+
+
+def refuse_repeated(ctx: click.Context, order: list[click.Parameter]) -> None:
+    """Usage error for the first single-valued option that occurs twice in ``order``
+    (click's parse order: one entry per occurrence)."""
+    seen: set[str | None] = set()
+    for p in order:
+        if not isinstance(p, click.Option) or p.multiple or p.count or p.is_eager:
+            continue
+        if p.name in seen:
+            names = "/".join(p.opts + p.secondary_opts)
+            raise click.UsageError(
+                f"{names} is given more than once: give it once "
+                "(a repeated option would silently override the first)",
+                ctx=ctx,
+            )
+        seen.add(p.name)
 
 
 def debug_option(f: F) -> F:
@@ -232,8 +282,9 @@ def time_option(f: F) -> F:
         default=None,
         metavar="T",
         callback=_check_time,
-        help="Sample keyframes at time T (clamped to the keys). Default: each keyed "
-        "frame's first key.",
+        help="Sample keyframes at time T (clamped to the keys); on a USD stage T is a "
+        "time code. Default: YAML keyed frames at their first key, USD's default time "
+        "code (time samples not used).",
     )(f)
 
 

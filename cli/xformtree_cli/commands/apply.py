@@ -9,7 +9,7 @@ from __future__ import annotations
 import click
 
 from ..errors import warn
-from ..options import debug_option, scene_argument, time_option
+from ..options import Command, debug_option, scene_argument, time_option
 
 __all__ = ["apply"]
 
@@ -45,7 +45,9 @@ Example:
 """
 
 
-@click.command("apply", help=HELP, short_help="Bake world transforms into the scene's meshes.")
+@click.command(
+    "apply", cls=Command, help=HELP, short_help="Bake world transforms into the scene's meshes."
+)
 @scene_argument
 @click.option(
     "-o",

@@ -19,7 +19,7 @@ from xformtree.errors import XformtreeError
 from xformtree.jobs.batch import UNITS, BatchTransform, FileResult
 
 from ..errors import error, warn
-from ..options import debug_option, rotation_options
+from ..options import Command, debug_option, rotation_options
 from ..render import format as _format
 
 __all__ = ["batch"]
@@ -129,7 +129,9 @@ Example:
 """
 
 
-@click.command("batch", help=HELP, short_help="Apply one transform to many mesh/USD files.")
+@click.command(
+    "batch", cls=Command, help=HELP, short_help="Apply one transform to many mesh/USD files."
+)
 @click.argument("inputs", nargs=-1, required=True, metavar="INPUTS...")
 @click.option("-o", "--output", "outdir", required=True, metavar="OUTDIR", help="Output folder.")
 @click.option("--to", "to", type=click.Choice(_WRITABLE), help="Output format (default: input's).")

@@ -12,17 +12,17 @@ from typing import Any
 
 import click
 
-from ..options import debug_option, format_option, scene_argument, time_option
+from ..options import Command, debug_option, format_option, scene_argument, time_option
 from ..render import format as _format
 from .world import join_lines, write
 
 __all__ = ["check"]
 
 
-@click.command("check")
+@click.command("check", cls=Command)
 @scene_argument
 @time_option
-@format_option(choices=("text", "json"))
+@format_option(choices=("text", "json"), rounded=False)
 @debug_option
 def check(scene: str, time: float | None, fmt: str) -> int:
     """Validate SCENE (YAML or a USD stage): errors (a file that does not load — unknown

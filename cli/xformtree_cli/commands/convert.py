@@ -9,7 +9,7 @@ from __future__ import annotations
 import click
 
 from ..errors import warn
-from ..options import debug_option, scene_argument, time_option
+from ..options import Command, debug_option, scene_argument, time_option
 
 __all__ = ["convert"]
 
@@ -43,7 +43,9 @@ Example:
 """
 
 
-@click.command("convert", help=HELP, short_help="Convert a scene: YAML -> USD, USD -> YAML.")
+@click.command(
+    "convert", cls=Command, help=HELP, short_help="Convert a scene: YAML -> USD, USD -> YAML."
+)
 @scene_argument
 @click.argument("out", metavar="OUT")
 @time_option

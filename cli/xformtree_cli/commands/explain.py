@@ -14,6 +14,7 @@ import click
 import numpy as np
 
 from ..options import (
+    Command,
     debug_option,
     format_option,
     load_scene,
@@ -36,7 +37,7 @@ def _loc(source: Any) -> str | None:
     return f"{file}:{line}:{col}"
 
 
-@click.command("explain")
+@click.command("explain", cls=Command)
 @scene_argument
 @click.argument("path", metavar="PATH")
 @usd_layout_option

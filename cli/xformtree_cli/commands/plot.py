@@ -7,7 +7,7 @@ from typing import Any
 
 import click
 
-from ..options import debug_option, scene_argument, time_option
+from ..options import Command, debug_option, scene_argument, time_option
 
 __all__ = ["plot"]
 
@@ -43,7 +43,7 @@ def _positive(ctx: click.Context, param: click.Parameter, value: float | None) -
 _EXTENSIONS = {False: ("png", "svg"), True: ("gif",)}
 
 
-@click.command("plot")
+@click.command("plot", cls=Command)
 @scene_argument
 @click.option(
     "-o",

@@ -16,6 +16,7 @@ from typing import Any
 import click
 
 from ..options import (
+    Command,
     debug_option,
     format_option,
     load_scene,
@@ -50,7 +51,7 @@ def _stdin_source() -> Any:
         return sys.stdin.buffer
 
 
-@click.command("points")
+@click.command("points", cls=Command)
 @scene_argument
 @click.option(
     "--from",

@@ -9,6 +9,7 @@ import click
 import numpy as np
 
 from ..options import (
+    Command,
     debug_option,
     euler_order_option,
     format_option,
@@ -39,7 +40,7 @@ from .world import (
 __all__ = ["relative"]
 
 
-@click.command("relative")
+@click.command("relative", cls=Command)
 @scene_argument
 @click.argument("from_path", metavar="FROM")
 @click.argument("to_path", metavar="TO")

@@ -20,7 +20,13 @@ from xformtree.io.textrows import iter_row_chunks, parse_number
 from xformtree.rotation.registry import REPRESENTATIONS, Conventions, convert_rotations
 
 from ..errors import warn
-from ..options import debug_option, format_option, precision_option, rotation_options
+from ..options import (
+    Command,
+    debug_option,
+    format_option,
+    precision_option,
+    rotation_options,
+)
 from ..render import format as _format
 
 __all__ = ["rot"]
@@ -33,7 +39,7 @@ _STDIN = "<stdin>"
 # --- click plumbing --------------------------------------------------------------------
 
 
-class _ValuesCommand(click.Command):
+class _ValuesCommand(Command):
     """A command whose trailing numbers may be negative (``-30``), as SPEC.md requires.
 
     Unknown ``-x`` tokens reach the VALUES argument; those that are not numbers are
@@ -282,11 +288,16 @@ def convert(
 # --- slerp -------------------------------------------------------------------------------
 
 
-def _parse_t(ctx: click.Context, param: click.Parameter, value: str | None) -> np.ndarray | None:
-    if value is None:
+def _parse_t(
+    ctx: click.Context, param: click.Parameter, value: tuple[str, ...]
+) -> np.ndarray | None:
+    """Every --t (repeatable, each comma-separated) -> one array of parameters in [0, 1]."""
+    if not value:
         return None
     try:
-        t = np.array([parse_number(f.strip()) for f in value.split(",")], dtype=np.float64)
+        t = np.array(
+            [parse_number(f.strip()) for v in value for f in v.split(",")], dtype=np.float64
+        )
     except ValueError as e:
         raise click.BadParameter(f"{e} (expected comma-separated numbers)") from None
     bad = ~((t >= 0.0) & (t <= 1.0))
@@ -309,9 +320,11 @@ def _parse_t(ctx: click.Context, param: click.Parameter, value: str | None) -> n
 @click.option(
     "--t",
     "t_values",
+    multiple=True,
     callback=_parse_t,
     metavar="T,T,…",
-    help="Explicit parameters in [0, 1], comma-separated (instead of --steps).",
+    help="Explicit parameters in [0, 1], comma-separated; repeat --t to add more "
+    "(instead of --steps).",
 )
 @format_option
 @precision_option

@@ -16,6 +16,7 @@ import click
 import numpy as np
 
 from ..options import (
+    Command,
     debug_option,
     euler_order_option,
     format_option,
@@ -43,7 +44,7 @@ MAX_DRAWN_DEPTH = 40
 _TEE, _ELBOW, _PIPE, _BLANK = "├── ", "└── ", "│   ", "    "
 
 
-@click.command("tree")
+@click.command("tree", cls=Command)
 @scene_argument
 @click.option("--world", "with_world", is_flag=True, help="Also show world translate/rotate.")
 @euler_order_option

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..errors import warn
 from ..options import (
+    Command,
     debug_option,
     euler_order_option,
     format_option,
@@ -209,7 +210,7 @@ def jsonable(value: Any) -> Any:
 # --- the command -------------------------------------------------------------------------
 
 
-@click.command("world")
+@click.command("world", cls=Command)
 @scene_argument
 @click.argument("patterns", nargs=-1, metavar="[PATH]...")
 @click.option(

@@ -1,0 +1,51 @@
+"""The console scripts' entry point (``xft``, ``xformtree``): process set-up before any import.
+
+Ctrl-C can come at any moment, also while click, numpy, pxr or trimesh are being imported.
+The first thing the process does is install a SIGINT handler that ends it at once with
+``xformtree: interrupted`` and exit status 130 (nothing has been written yet); once the
+command runs, ``errors.run`` switches to Python's KeyboardInterrupt so that clean-up code
+(temporary outputs removed) runs before the same message and status.
+
+File descriptors 0-2 that the caller closed (``xft … >&-``) are reopened on the null
+device, so no file the command opens can take their number; the command then reports a
+closed stdout instead of writing into some other file.
+"""
+
+import os
+import signal
+
+MESSAGE = b"xformtree: interrupted\n"
+EXIT_INTERRUPT = 130
+
+
+def _exit_interrupted(signum: int, frame: object) -> None:
+    try:
+        os.write(2, MESSAGE)
+    except OSError:
+        pass
+    os._exit(EXIT_INTERRUPT)
+
+
+def _occupy_closed_fds() -> tuple[int, ...]:
+    closed = []
+    for fd in (0, 1, 2):
+        try:
+            os.fstat(fd)
+        except OSError:
+            closed.append(fd)
+    for fd in closed:
+        null = os.open(os.devnull, os.O_RDWR)
+        if null != fd:
+            os.dup2(null, fd)
+            os.close(null)
+    return tuple(closed)
+
+
+def main() -> None:
+    """Run ``xft`` as a process: early SIGINT handler, closed std streams, then the CLI."""
+    signal.signal(signal.SIGINT, _exit_interrupted)
+    closed = _occupy_closed_fds()
+
+    from .main import main as cli
+
+    cli(closed_streams=closed)
