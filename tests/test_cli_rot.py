@@ -282,7 +282,7 @@ def test_usage_errors_exit_2(args, message):
         (["rot", "euler", "quat", "nan", "0", "0"], "nan"),
         (["rot", "quat", "euler", "0", "0", "0", "0"], "zero"),
         (["rot", "matrix", "quat", "1", "0", "0", "0", "1", "0", "0", "0", "-1"], "det"),
-        (["rot", "matrix", "quat", "1", "0", "0", "0", "1", "0", "0", "0", "1.1"], "orthonormal"),
+        (["rot", "matrix", "quat", "1", "0", "0", "0", "1", "0", "0", "0", "1.5"], "orthonormal"),
     ],
 )
 def test_data_errors_exit_1(args, message):

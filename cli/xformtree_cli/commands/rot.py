@@ -17,7 +17,13 @@ import numpy as np
 
 from xformtree.errors import XformtreeError
 from xformtree.io.textrows import iter_row_chunks, parse_number
-from xformtree.rotation.registry import REPRESENTATIONS, Conventions, convert_rotations
+from xformtree.rotation.matrix import NotOrthonormalError
+from xformtree.rotation.registry import (
+    REPRESENTATIONS,
+    Conventions,
+    GimbalLockError,
+    NotNormalizedError,
+)
 
 from ..errors import warn
 from ..options import (
@@ -27,7 +33,8 @@ from ..options import (
     precision_option,
     rotation_options,
 )
-from ..render import format as _format
+from ..render.output import write
+from ..render.rotation import RotationOutput, render_slerp
 
 __all__ = ["rot"]
 
@@ -87,8 +94,9 @@ class _RotGroup(click.Group):
 
 def _parse_values(
     ctx: click.Context, tokens: Sequence[str], width: int, what: str, columns: Sequence[str]
-) -> np.ndarray:
-    """Argument tokens -> (width,) floats; comma-separated tokens are split too."""
+) -> tuple[np.ndarray, list[str]]:
+    """Argument tokens -> (width,) floats and their fields; comma-separated tokens are split
+    too."""
     fields = [f for tok in tokens for f in tok.replace(",", " ").split()]
     numbers = []
     for f in fields:
@@ -106,7 +114,7 @@ def _parse_values(
         raise click.UsageError(
             f"{what} takes {width} numbers ({' '.join(columns)}), got {len(numbers)}", ctx=ctx
         )
-    return np.asarray(numbers, dtype=np.float64)
+    return np.asarray(numbers, dtype=np.float64), fields
 
 
 def _stdin_source() -> Any:
@@ -119,12 +127,6 @@ def _stdin_source() -> Any:
         return sys.stdin.buffer
 
 
-def _write(text: str) -> None:
-    if text:
-        sys.stdout.write(text)
-        sys.stdout.flush()
-
-
 def _reading_hint() -> None:
     if sys.stdin is not None and sys.stdin.isatty():
         click.echo(
@@ -135,36 +137,19 @@ def _reading_hint() -> None:
 
 # --- the conversion ----------------------------------------------------------------------
 
+#: The flag that lifts or changes each refusal: the library does not know the CLI's flags.
+_HINTS = {
+    GimbalLockError: "remove --strict to get a valid triple with the third angle 0",
+    NotNormalizedError: "remove --strict to normalize it with a warning",
+    NotOrthonormalError: "--orthonormalize uses the nearest rotation",
+}
 
-class _Output:
-    """Formats converted rows in the chosen format (a whole block per call)."""
 
-    def __init__(self, src: str, dst: str, fmt: str, precision: int, conv: Conventions) -> None:
-        rep = REPRESENTATIONS[dst]
-        self.fmt = fmt
-        self.precision = precision
-        self.columns = rep.columns(conv)
-        self.key = rep.json_key(conv)
-        self.convention = conv.describe(src, dst)
-        self.matrix = dst == "matrix"
-
-    def header(self) -> str:
-        return _format.csv_header(self.columns) if self.fmt == "csv" else ""
-
-    def rows(self, values: np.ndarray) -> str:
-        if self.fmt == "text":
-            return _format.text_rows(values, self.precision)
-        if self.fmt == "csv":
-            return _format.csv_rows(values)
-        shaped = values.reshape(-1, 3, 3) if self.matrix else values
-        return _format.json_lines(shaped, self.key, {"convention": self.convention})
-
-    def document(self, row: np.ndarray) -> str:
-        """One rotation given as arguments: json is one document, not JSON Lines."""
-        if self.fmt != "json":
-            return self.header() + self.rows(row[None, :])
-        value = row.reshape(3, 3) if self.matrix else row
-        return _format.json_document({self.key: value, "convention": self.convention})
+def _with_hint(e: XformtreeError) -> XformtreeError:
+    hint = next((h for cls, h in _HINTS.items() if isinstance(e, cls)), None)
+    if hint is None:
+        return e
+    return XformtreeError(f"{e.message} ({hint})", file=e.file, line=e.line, index=e.index)
 
 
 def _gimbal_text(conv: Conventions) -> str:
@@ -178,21 +163,37 @@ def _gimbal_text(conv: Conventions) -> str:
 
 
 _ORTHO_TEXT = (
-    "not orthonormal within 1e-6: replaced by the nearest rotation (SVD, --orthonormalize)"
+    "not orthonormal within the tolerance: replaced by the nearest rotation (SVD, --orthonormalize)"
 )
 
 
+def _norm_text(norm: float) -> str:
+    return f"quaternion norm {norm:.10g} is not 1: normalized (--strict makes this an error)"
+
+
 def _convert_one(
-    ctx: click.Context, src: str, dst: str, tokens: Sequence[str], out: _Output, conv: Conventions
+    ctx: click.Context,
+    src: str,
+    dst: str,
+    tokens: Sequence[str],
+    out: RotationOutput,
+    conv: Conventions,
 ) -> None:
+    from xformtree.rotation.stream import convert_fields
+
     rep = REPRESENTATIONS[src]
-    row = _parse_values(ctx, tokens, rep.width, f"{src} VALUES", rep.columns(conv))
-    res = convert_rotations(row[None, :], src, dst, conv)
+    row, fields = _parse_values(ctx, tokens, rep.width, f"{src} VALUES", rep.columns(conv))
+    try:
+        res = convert_fields(row, fields, src, dst, conv)
+    except XformtreeError as e:
+        raise _with_hint(e) from None
     if res.orthonormalized[0]:
         warn(f"input matrix {_ORTHO_TEXT}")
+    if res.normalized[0]:
+        warn(f"input {_norm_text(float(res.norms[0]))}")
     if dst == "euler" and res.gimbal[0]:
         warn(_gimbal_text(conv))
-    _write(out.document(res.values[0]))
+    write(out.document(res.values[0]))
 
 
 def _flag_warning(flags: np.ndarray, line_of: Any, text: str) -> None:
@@ -204,27 +205,28 @@ def _flag_warning(flags: np.ndarray, line_of: Any, text: str) -> None:
         warn(f"{_STDIN}:{first}: {text}{more}")
 
 
-def _convert_stream(src: str, dst: str, out: _Output, conv: Conventions) -> None:
-    rep = REPRESENTATIONS[src]
+def _convert_stream(src: str, dst: str, out: RotationOutput, conv: Conventions) -> None:
+    from xformtree.rotation.stream import convert_stream
+
     _reading_hint()
-    _write(out.header())
-    for chunk in iter_row_chunks(
-        _stdin_source(), rep.width, name=_STDIN, columns=rep.columns(conv)
-    ):
-        try:
-            res = convert_rotations(chunk.values, src, dst, conv)
-        except XformtreeError as e:
-            if e.index is None:
-                raise
-            if e.index > 0:  # every good row before the bad one goes out first
-                good = convert_rotations(chunk.values[: e.index], src, dst, conv)
-                _write(out.rows(good.values))
-            raise XformtreeError(e.message, file=_STDIN, line=chunk.line_of(e.index)) from None
-        _write(out.rows(res.values))
-        if src == "matrix":
-            _flag_warning(res.orthonormalized, chunk.line_of, f"matrix {_ORTHO_TEXT}")
-        if dst == "euler":
-            _flag_warning(res.gimbal, chunk.line_of, _gimbal_text(conv))
+    write(out.header())
+    normalized_said = False
+    try:
+        for res, chunk in convert_stream(_stdin_source(), src, dst, conv, name=_STDIN):
+            write(out.rows(res.values))
+            if src == "matrix":
+                _flag_warning(res.orthonormalized, chunk.line_of, f"matrix {_ORTHO_TEXT}")
+            if not normalized_said and res.normalized.any():
+                i = int(np.argmax(res.normalized))
+                warn(
+                    f"{_STDIN}:{chunk.line_of(i)}: {_norm_text(float(res.norms[i]))}; "
+                    "said once for this input"
+                )
+                normalized_said = True
+            if dst == "euler":
+                _flag_warning(res.gimbal, chunk.line_of, _gimbal_text(conv))
+    except XformtreeError as e:
+        raise _with_hint(e) from None
 
 
 @click.group(
@@ -278,7 +280,7 @@ def convert(
     printf '10 20 30\\n40 50 60\\n' | xft rot euler quat --format csv
     """
     src, dst = src.lower(), dst.lower()
-    out = _Output(src, dst, fmt, precision, conv)
+    out = RotationOutput(src, dst, fmt, precision, conv)
     if values:
         _convert_one(ctx, src, dst, values, out, conv)
     else:
@@ -348,42 +350,16 @@ def slerp_command(
     xft rot slerp 1 0 0 0  0 0 0 1 --steps 4
     xft rot slerp 1 0 0 0  0 0 0 1 --t 0,0.25,1 --format csv
     """
-    from xformtree.rotation.quaternion import (
-        check_quat,
-        quat_canonical,
-        quat_wxyz_from_xyzw,
-        quat_xyzw_from_wxyz,
-    )
-    from xformtree.rotation.slerp import slerp
+    from xformtree.rotation.slerp import slerp_path
 
     if steps is not None and t_values is not None:
         raise click.UsageError("give --steps or --t, not both", ctx=ctx)
     t = t_values if t_values is not None else np.linspace(0.0, 1.0, (steps or 10) + 1)
     order = ["x", "y", "z", "w"] if conv.xyzw else ["w", "x", "y", "z"]
-    q = _parse_values(ctx, quats, 8, "Q1 Q2", [f"{n}1" for n in order] + [f"{n}2" for n in order])
-    q1, q2 = q[:4], q[4:]
-    if conv.xyzw:
-        q1, q2 = quat_wxyz_from_xyzw(q1), quat_wxyz_from_xyzw(q2)
-    q1, q2 = check_quat(q1, "Q1"), check_quat(q2, "Q2")
-    path = slerp(q1[None, :], q2[None, :], t)
-    if conv.canonical:
-        path = quat_canonical(path)
-    if conv.xyzw:
-        path = quat_xyzw_from_wxyz(path)
-    if fmt == "json":
-        key = "quat_xyzw" if conv.xyzw else "quat_wxyz"
-        convention = {
-            "quaternion": "xyzw" if conv.xyzw else "wxyz",
-            "canonical": conv.canonical,
-            "interpolation": "slerp, shortest arc",
-        }
-        _write(_format.json_document({"t": t, key: path, "convention": convention}))
-        return
-    rows = np.column_stack([t, path])
-    if fmt == "csv":
-        _write(_format.csv_header(["t", *order]) + _format.csv_rows(rows))
-    else:
-        _write(_format.text_rows(rows, precision))
+    columns = [f"{n}1" for n in order] + [f"{n}2" for n in order]
+    q, _ = _parse_values(ctx, quats, 8, "Q1 Q2", columns)
+    path = slerp_path(q[:4], q[4:], t, xyzw=conv.xyzw, canonical=conv.canonical)
+    write(render_slerp(t, path, fmt, precision, conv))
 
 
 # --- explain -----------------------------------------------------------------------------
@@ -412,25 +388,29 @@ def explain_command(
     VALUES as for ``xft rot SRC DST``, or one row from stdin when none are given.
     """
     from xformtree.rotation.dialects import explain_rotation
+    from xformtree.rotation.stream import fields_tolerance
 
     from ..render.explain import format_explain
 
     src = src.lower()
     rep = REPRESENTATIONS[src]
     if values:
-        row = _parse_values(ctx, values, rep.width, f"{src} VALUES", rep.columns(conv))
+        row, fields = _parse_values(ctx, values, rep.width, f"{src} VALUES", rep.columns(conv))
+        tol = fields_tolerance(fields)
     else:
-        row = _read_one_row(rep.width, rep.columns(conv))
-    report = explain_rotation(row, src, conv)
+        row, tol = _read_one_row(rep.width, rep.columns(conv))
+    report = explain_rotation(row, src, conv, tol=tol)
     for message in report["warnings"]:
         warn(message)
-    _write(format_explain(report, fmt, precision))
+    write(format_explain(report, fmt, precision))
 
 
-def _read_one_row(width: int, columns: Sequence[str]) -> np.ndarray:
+def _read_one_row(width: int, columns: Sequence[str]) -> tuple[np.ndarray, float]:
+    from xformtree.rotation.matrix import input_tolerance
+
     _reading_hint()
-    rows = [c.values for c in iter_row_chunks(_stdin_source(), width, name=_STDIN, columns=columns)]
-    values = np.concatenate(rows) if rows else np.empty((0, width))
-    if len(values) != 1:
-        raise XformtreeError(f"explain takes one rotation, got {len(values)} rows", file=_STDIN)
-    return values[0]
+    chunks = list(iter_row_chunks(_stdin_source(), width, name=_STDIN, columns=columns))
+    n = sum(len(c) for c in chunks)
+    if n != 1:
+        raise XformtreeError(f"explain takes one rotation, got {n} rows", file=_STDIN)
+    return chunks[0].values[0], float(input_tolerance(chunks[0].decimals([0])[0]))

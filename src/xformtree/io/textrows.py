@@ -26,7 +26,7 @@ import numpy as np
 
 from xformtree.errors import XformtreeError
 
-__all__ = ["RowChunk", "iter_row_chunks", "parse_number", "parse_rows"]
+__all__ = ["RowChunk", "field_decimals", "iter_row_chunks", "parse_number", "parse_rows"]
 
 #: Default read size: whatever is available, at most this many bytes per read.
 CHUNK_BYTES = 1 << 20
@@ -45,13 +45,14 @@ _NUMBER = re.compile(
 class RowChunk:
     """A block of parsed rows: ``values`` ``(n, width)`` float64 and their line numbers.
 
-    ``line_of(i)`` is the 1-based line of row ``i``. Without ``lines`` or ``text`` the rows
-    are consecutive lines from ``first_line``; with ``text`` (the block the rows came
-    from) the line numbers are worked out only when asked, by skipping blank and comment
-    lines, so the common case costs nothing.
+    ``line_of(i)`` is the 1-based line of row ``i``. Without ``lines`` the rows are
+    consecutive lines from ``first_line`` when ``dense``; else the line numbers are worked
+    out from ``text`` (the block the rows came from) only when asked, by skipping blank
+    and comment lines, so the common case costs nothing. ``decimals(rows)`` reads the
+    digits the given rows were written with, again only when asked.
     """
 
-    __slots__ = ("values", "first_line", "_text", "_lines")
+    __slots__ = ("values", "first_line", "_text", "_lines", "_dense")
 
     def __init__(
         self,
@@ -60,11 +61,13 @@ class RowChunk:
         *,
         text: str | None = None,
         lines: np.ndarray | None = None,
+        dense: bool | None = None,
     ) -> None:
         self.values = values
         self.first_line = first_line
         self._text = text
         self._lines = lines
+        self._dense = text is None if dense is None else dense
 
     def __len__(self) -> int:
         return int(self.values.shape[0])
@@ -72,14 +75,51 @@ class RowChunk:
     def line_of(self, index: int) -> int:
         """1-based line number of row ``index`` of this chunk."""
         if self._lines is None:
-            if self._text is None:
+            if self._dense or self._text is None:
                 return self.first_line + int(index)
             self._lines = _data_line_numbers(self._text, self.first_line)
         return int(self._lines[index])
 
     def head(self, n: int) -> RowChunk:
         """The first ``n`` rows, with the same line numbering."""
-        return RowChunk(self.values[:n], self.first_line, text=self._text, lines=self._lines)
+        return RowChunk(
+            self.values[:n], self.first_line, text=self._text, lines=self._lines, dense=self._dense
+        )
+
+    def decimals(self, rows: Sequence[int] | np.ndarray) -> np.ndarray:
+        """``field_decimals`` of the given rows' lines (-1: exact; -1 too without text)."""
+        if self._text is None:
+            return np.full(len(rows), -1, dtype=np.int64)
+        lines = self._text.split("\n")
+        out = [
+            field_decimals(
+                _FIELD_SPLIT.split(_content(lines[self.line_of(int(i)) - self.first_line]))
+            )
+            for i in rows
+        ]
+        return np.asarray(out, dtype=np.int64)
+
+    def max_decimals(self) -> int:
+        """``field_decimals`` over the whole block (-1 without text)."""
+        if self._text is None:
+            return -1
+        return field_decimals(_DECIMAL_FIELD.findall(self._text))
+
+
+_DECIMAL_FIELD = re.compile(r"[0-9]*\.[0-9]*(?:[eE][+-]?[0-9]+)?")
+_POINT = re.compile(r"\.([0-9]*)(?:[eE]([+-]?[0-9]+))?")
+
+
+def field_decimals(fields: Sequence[str]) -> int:
+    """The digits after the decimal point of the most precise field (less its exponent:
+    ``7.07e-01`` has 3), the precision a row was written with (trailing zeros may have been
+    trimmed from the others); -1 when no field has a point (exact integers)."""
+    best = -1
+    for f in fields:
+        m = _POINT.search(f)
+        if m is not None:
+            best = max(best, len(m.group(1)) - int(m.group(2) or 0), 0)
+    return best
 
 
 def _data_line_numbers(text: str, first_line: int) -> np.ndarray:
@@ -157,7 +197,8 @@ def _parse_slow(
         rows.append(row)
         lines.append(line)
     values = np.array(rows, dtype=np.float64).reshape(len(rows), width)
-    return RowChunk(values, first_line, lines=np.asarray(lines, dtype=np.int64)), err
+    chunk = RowChunk(values, first_line, text=text, lines=np.asarray(lines, dtype=np.int64))
+    return chunk, err
 
 
 def parse_rows(
@@ -180,7 +221,7 @@ def parse_rows(
     if arr is not None:
         n_lines = text.count("\n") + (0 if text.endswith("\n") else 1)
         # Every line a row: row i is line first_line + i; else locate lines when asked.
-        chunk = RowChunk(arr, first_line, text=None if len(arr) == n_lines else text)
+        chunk = RowChunk(arr, first_line, text=text, dense=len(arr) == n_lines)
         err = None
     else:
         chunk, err = _parse_slow(text, width, first_line, name, columns)

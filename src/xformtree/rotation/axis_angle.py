@@ -51,7 +51,13 @@ def quat_from_axis_angle(axis: ArrayLike, angle: ArrayLike, *, degrees: bool = F
             "axis has zero length: a rotation axis needs a direction", index=_first_bad(norm == 0)
         )
     half = ang * (np.pi / 360.0 if degrees else 0.5)
-    out = np.empty(np.broadcast_shapes(norm.shape, half.shape) + (4,))
+    try:
+        shape = np.broadcast_shapes(norm.shape, half.shape)
+    except ValueError:
+        raise XformtreeError(
+            f"`axis` {ax.shape} and `angle` {ang.shape} do not broadcast together"
+        ) from None
+    out = np.empty(shape + (4,))
     out[..., 0] = np.cos(half)
     out[..., 1:] = ax / norm[..., None] * np.sin(half)[..., None]
     return out
@@ -73,7 +79,13 @@ def quat_from_rotvec(rotvec: ArrayLike, *, degrees: bool = False) -> Array:
     rv = _check_vec3(rotvec, "rotvec")
     if degrees:
         rv = np.deg2rad(rv)
-    angle = np.linalg.norm(rv, axis=-1)
+    with np.errstate(over="ignore"):
+        angle = np.linalg.norm(rv, axis=-1)
+    if not np.isfinite(angle).all():
+        raise XformtreeError(
+            "rotvec is too long: its length (the angle) overflows",
+            index=_first_bad(~np.isfinite(angle)),
+        )
     small = angle < 1e-3
     a2 = angle * angle
     # sin(θ/2)/θ, with its Taylor series where θ is small (no 0/0 at the identity).

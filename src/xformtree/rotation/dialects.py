@@ -147,7 +147,7 @@ def _vec(v: ArrayLike) -> str:
 
 
 def _read_input(
-    v: Array, src: str, conv: Conventions
+    v: Array, src: str, conv: Conventions, tol: float
 ) -> tuple[Array, dict[str, Any], list[str], Array | None]:
     """Unit canonical quaternion (w x y z) of the input, its description, warnings, and the
     normalized input quaternion when it was not canonical."""
@@ -180,7 +180,7 @@ def _read_input(
         qn = qin / norm
         q = quat_canonical(qn)
         text = f"quaternion {' '.join(order)} = {_vec(v)}"
-        if abs(norm - 1.0) > UNIT_TOL:
+        if abs(norm - 1.0) > tol:
             text += f", normalized (|q| = {_g(norm)})"
             warnings.append(
                 f"input quaternion is not normalized: |q| = {_g(norm)}; explaining q/|q| = "
@@ -218,18 +218,14 @@ def _read_input(
                 f"input matrix has det = {_g(det)} < 0: it is a reflection (an improper "
                 "rotation), not a rotation. It equals −R: a rotation R followed by the "
                 "point inversion p -> −p. Explaining R = −M instead"
-                + (
-                    " (its nearest rotation, as −M is not orthonormal)"
-                    if err > ORTHONORMAL_TOL
-                    else ""
-                )
+                + (" (its nearest rotation, as −M is not orthonormal)" if err > tol else "")
             )
-        elif err > ORTHONORMAL_TOL:
+        elif err > tol:
             r = nearest_rotation(m)
             text += "; not orthonormal, explained as its nearest rotation"
             warnings.append(
                 f"input matrix is not orthonormal (max |MᵀM − I| = {err:.3g} > "
-                f"{ORTHONORMAL_TOL:g}): explaining the nearest rotation (SVD) instead"
+                f"{tol:g}): explaining the nearest rotation (SVD) instead"
             )
         else:
             r = m
@@ -241,7 +237,7 @@ def _read_input(
         q = quat_canonical(quat_from_axis_angle(axis, angle, degrees=conv.degrees))
         n = float(np.linalg.norm(axis))
         text = f"{_g(angle)}{unit} about the axis {_vec(axis)} (right-hand rule)"
-        if abs(n - 1.0) > UNIT_TOL:
+        if abs(n - 1.0) > tol:
             text += f", normalized to {_vec(axis / n)}"
     elif src == "rotvec":
         q = quat_canonical(quat_from_rotvec(v, degrees=conv.degrees))
@@ -341,8 +337,13 @@ def _lock_warning(table: dict[EulerSeq, tuple[Array, bool, bool]]) -> str | None
     return msg
 
 
-def explain_rotation(values: ArrayLike, src: str, conv: Conventions) -> dict[str, Any]:
+def explain_rotation(
+    values: ArrayLike, src: str, conv: Conventions, *, tol: float = ORTHONORMAL_TOL
+) -> dict[str, Any]:
     """One rotation in every dialect: a JSON-ready report (see the module docstring).
+
+    ``tol``: when a quaternion is "not normalized" and a matrix "not orthonormal"
+    (``input_tolerance`` of the decimals the values were given with).
 
     ``values`` (width,) are read as ``src`` (euler, quat, matrix, axis-angle, rotvec) under
     ``conv`` (``seq``/``extrinsic`` for Euler input, ``degrees`` for every input angle,
@@ -367,7 +368,7 @@ def explain_rotation(values: ArrayLike, src: str, conv: Conventions) -> dict[str
         bad = v[~np.isfinite(v)][0]
         raise XformtreeError(f"{bad} is not a finite number: {' '.join(_g(x) for x in v)}")
 
-    q, info, warnings, non_canonical = _read_input(v, src, conv)
+    q, info, warnings, non_canonical = _read_input(v, src, conv, tol)
     m = matrix_from_quat(q)
     axis, angle = axis_angle_from_quat(q)
     angle = float(angle)

@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import XformtreeError
 from ._blocks import rowwise
 from .matrix import matrix_from_quat, quat_from_matrix
-from .quaternion import _canonical_inplace, _first_bad, check_quat
+from .quaternion import _canonical_inplace, _first_bad, check_quat, check_shape
 
 __all__ = [
     "SEQUENCES",
@@ -120,9 +120,7 @@ def _wrap(a: Array) -> Array:
 
 
 def _check_angles(angles: ArrayLike) -> Array:
-    arr = np.asarray(angles, dtype=np.float64)
-    if arr.ndim == 0 or arr.shape[-1] != 3:
-        raise XformtreeError(f"expected Euler angles of shape (..., 3), got {arr.shape}")
+    arr = check_shape(angles, (3,), "angles")
     finite = np.isfinite(arr).all(axis=-1)
     if not finite.all():
         raise XformtreeError("Euler angles are not finite", index=_first_bad(~finite))

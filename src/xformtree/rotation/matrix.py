@@ -11,9 +11,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import XformtreeError
 from ._blocks import rowwise
-from .quaternion import _first_bad, _prescale, check_quat, quat_canonical
+from .quaternion import _first_bad, _prescale, check_quat, check_shape, quat_canonical
 
 __all__ = [
+    "NotOrthonormalError",
+    "input_tolerance",
     "matrix_from_quat",
     "quat_from_matrix",
     "check_rotation_matrix",
@@ -22,6 +24,25 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
+
+#: Orthonormality (and unit-norm) tolerance for values known to full precision.
+ORTHONORMAL_TOL = 1e-6
+
+
+class NotOrthonormalError(XformtreeError):
+    """A matrix that is not a rotation within the tolerance (the nearest rotation may do)."""
+
+
+def input_tolerance(decimals: ArrayLike | None) -> Array | float:
+    """Tolerance for rotation values written with ``decimals`` digits after the point:
+    max(1e-6, 3·10^-n). Rounding each value to n decimals moves MᵀM (or |q|) by up to
+    about 3·10^-n, so text with 6 decimals (this tool's own output) is accepted.
+    ``None`` or a negative entry means exact values (integers): 1e-6."""
+    if decimals is None:
+        return ORTHONORMAL_TOL
+    n = np.asarray(decimals, dtype=np.float64)
+    tol = np.maximum(ORTHONORMAL_TOL, 3.0 * 10.0 ** -np.where(n < 0, np.inf, n))
+    return float(tol) if tol.ndim == 0 else tol
 
 
 def _matrix_from_quat_block(q: Array) -> Array:
@@ -50,7 +71,7 @@ def matrix_from_quat(q: ArrayLike) -> Array:
     return rowwise(_matrix_from_quat_block, _prescale(check_quat(q)), (4,), (3, 3))
 
 
-def quat_from_matrix(m: ArrayLike, tol: float = 1e-6) -> Array:
+def quat_from_matrix(m: ArrayLike, tol: ArrayLike = ORTHONORMAL_TOL) -> Array:
     """Unit quaternion (w x y z, canonical) of rotation matrices ``m`` (..., 3, 3),
     checked by ``check_rotation_matrix(m, tol)``.
 
@@ -86,24 +107,32 @@ def _quat_from_matrix(m: Array) -> Array:
 
 def orthonormal_error(m: ArrayLike) -> Array:
     """max |MᵀM − I| per matrix: 0 for an exact rotation or reflection."""
-    m = np.asarray(m, dtype=np.float64)
+    m = check_shape(m, (3, 3), "m")
     gram = np.einsum("...ki,...kj->...ij", m, m)
     return np.abs(gram - np.eye(3)).max(axis=(-2, -1))
 
 
-def check_rotation_matrix(m: ArrayLike, tol: float = 1e-6, name: str = "matrix") -> Array:
-    """Return ``m`` as float64 (..., 3, 3) if it is a proper rotation within ``tol``.
+def check_rotation_matrix(
+    m: ArrayLike, tol: ArrayLike = ORTHONORMAL_TOL, name: str = "matrix"
+) -> Array:
+    """Return ``m`` as float64 (..., 3, 3) if it is a proper rotation within ``tol``
+    (a scalar, or one per matrix: see ``input_tolerance``).
 
     Raises XformtreeError (``index`` = first bad matrix of a stack) when a value is not
-    finite, det <= 0 (a reflection or singular matrix) or max |MᵀM − I| > tol.
+    finite, det <= 0 (a reflection or singular matrix), and NotOrthonormalError when
+    max |MᵀM − I| > tol.
     """
-    arr = np.asarray(m, dtype=np.float64)
-    if arr.ndim < 2 or arr.shape[-2:] != (3, 3):
-        raise XformtreeError(f"expected `{name}` to have shape (..., 3, 3), got {arr.shape}")
+    arr = check_shape(m, (3, 3), name)
     finite = np.isfinite(arr).all(axis=(-2, -1))
     if not finite.all():
         raise XformtreeError(f"{name} is not finite", index=_first_bad(~finite))
-    det = np.linalg.det(arr)
+    with np.errstate(all="ignore"):
+        det = np.linalg.det(arr)
+    if not np.isfinite(det).all():
+        raise XformtreeError(
+            f"{name} is not a rotation: its values are too large (det overflows)",
+            index=_first_bad(~np.isfinite(det)),
+        )
     if not (det > 0).all():
         i = _first_bad(~(det > 0))
         d = float(det if det.ndim == 0 else det[i].ravel()[0])
@@ -112,20 +141,23 @@ def check_rotation_matrix(m: ArrayLike, tol: float = 1e-6, name: str = "matrix")
             f"{name} is not a rotation: det = {d:.6g} ({what}); expected det = +1", index=i
         )
     err = orthonormal_error(arr)
-    if not (err <= tol).all():
-        i = _first_bad(~(err <= tol))
+    tols = np.broadcast_to(np.asarray(tol, dtype=np.float64), err.shape)
+    if not (err <= tols).all():
+        i = _first_bad(~(err <= tols))
         e = float(err if err.ndim == 0 else err[i].ravel()[0])
-        raise XformtreeError(
-            f"{name} is not orthonormal: max |MᵀM − I| = {e:.3g} > {tol:g} "
-            "(use --orthonormalize for the nearest rotation)",
-            index=i,
+        t = float(tols if tols.ndim == 0 else tols[i].ravel()[0])
+        raise NotOrthonormalError(
+            f"{name} is not orthonormal: max |MᵀM − I| = {e:.3g} > {t:g}", index=i
         )
     return arr
 
 
 def nearest_rotation(m: ArrayLike) -> Array:
     """The proper rotation closest to ``m`` in the Frobenius norm (SVD: U·diag(1,1,±1)·Vᵀ)."""
-    m = np.asarray(m, dtype=np.float64)
+    m = check_shape(m, (3, 3), "m")
+    finite = np.isfinite(m).all(axis=(-2, -1))
+    if not finite.all():
+        raise XformtreeError("`m` is not finite", index=_first_bad(~finite))
     u, _, vt = np.linalg.svd(m)
     d = np.sign(np.linalg.det(u @ vt))
     d = np.where(d == 0, 1.0, d)

@@ -12,7 +12,10 @@ rotvec      3     axis·angle
 
 Every conversion goes through a unit quaternion; angles are radians unless
 ``Conventions.degrees``. Input is validated row by row and the first bad row is reported
-through ``XformtreeError.index``.
+through ``XformtreeError.index``; a result that is not finite (an input too large to
+convert) is an error too, never printed. Matrix orthonormality and quaternion unit length
+are judged against a tolerance per row (``input_tolerance``: looser for values given with
+few decimals).
 """
 
 from __future__ import annotations
@@ -33,8 +36,11 @@ from .axis_angle import (
 )
 from .euler import EulerSeq, euler_from_quat, parse_seq, quat_from_euler
 from .matrix import (
+    ORTHONORMAL_TOL,
+    NotOrthonormalError,
     _quat_from_matrix,
     check_rotation_matrix,
+    input_tolerance,
     matrix_from_quat,
     nearest_rotation,
     orthonormal_error,
@@ -48,10 +54,28 @@ from .quaternion import (
     quat_xyzw_from_wxyz,
 )
 
-__all__ = ["Conventions", "Converted", "Representation", "REPRESENTATIONS", "convert_rotations"]
+__all__ = [
+    "Conventions",
+    "Converted",
+    "GimbalLockError",
+    "NotNormalizedError",
+    "NotOrthonormalError",
+    "Representation",
+    "REPRESENTATIONS",
+    "convert_rotations",
+    "input_deviation",
+    "input_tolerance",
+]
 
 Array = NDArray[np.float64]
-ORTHONORMAL_TOL = 1e-6
+
+
+class GimbalLockError(XformtreeError):
+    """An Euler output at gimbal lock, refused because ``Conventions.strict``."""
+
+
+class NotNormalizedError(XformtreeError):
+    """A quaternion input not of unit length, refused because ``Conventions.strict``."""
 
 
 @dataclass(frozen=True)
@@ -63,7 +87,8 @@ class Conventions:
     given and printed are passive (a change of basis, the transpose of the active matrix);
     quaternions, axes and angles describe the same rotation either way. degrees: angles
     (Euler, axis-angle angle, rotvec length). xyzw: quaternions scalar-last. canonical:
-    printed quaternions have w >= 0. strict: gimbal lock in an Euler output is an error.
+    printed quaternions have w >= 0. strict: gimbal lock in an Euler output and a
+    quaternion input that is not of unit length are errors (else flagged, and normalized).
     orthonormalize: a non-orthonormal matrix input is replaced by its nearest rotation.
     """
 
@@ -118,7 +143,7 @@ class Representation:
     width: int
     _columns: Callable[[Conventions], list[str]]
     _json_key: Callable[[Conventions], str]
-    to_quat: Callable[[Array, Conventions], tuple[Array, NDArray[np.bool_] | None]]
+    to_quat: Callable[[Array, Conventions, Any], tuple[Array, NDArray[np.bool_] | None]]
     from_quat: Callable[[Array, Conventions], tuple[Array, NDArray[np.bool_] | None]]
 
     def columns(self, conv: Conventions) -> list[str]:
@@ -132,12 +157,15 @@ class Representation:
 
 @dataclass(frozen=True)
 class Converted:
-    """Converted rows plus per-row flags: gimbal lock in the Euler output, and matrix
-    inputs replaced by their nearest rotation."""
+    """Converted rows plus per-row flags: gimbal lock in the Euler output, matrix inputs
+    replaced by their nearest rotation, quaternion inputs normalized (|q| off by more than
+    the tolerance) with their norms."""
 
     values: Array
     gimbal: NDArray[np.bool_]
     orthonormalized: NDArray[np.bool_]
+    normalized: NDArray[np.bool_]
+    norms: Array
 
 
 def _row_text(row: Array) -> str:
@@ -147,7 +175,7 @@ def _row_text(row: Array) -> str:
 # --- per representation: values (N, width) <-> unit quaternions (N, 4) -----------------
 
 
-def _euler_in(v: Array, c: Conventions) -> tuple[Array, None]:
+def _euler_in(v: Array, c: Conventions, tol: Any) -> tuple[Array, None]:
     return quat_from_euler(v, c.source_seq, degrees=c.degrees, canonical=False), None
 
 
@@ -155,12 +183,20 @@ def _euler_out(q: Array, c: Conventions) -> tuple[Array, NDArray[np.bool_]]:
     return euler_from_quat(q, c.target_seq, degrees=c.degrees, return_gimbal=True)
 
 
-def _quat_in(v: Array, c: Conventions) -> tuple[Array, None]:
+def _quat_in(v: Array, c: Conventions, tol: Any) -> tuple[Array, NDArray[np.bool_]]:
     q = quat_wxyz_from_xyzw(v) if c.xyzw else v
     try:
-        return quat_normalize(check_quat(q)), None
+        unit = quat_normalize(check_quat(q))
     except XformtreeError as e:
         raise XformtreeError(f"{e.message}: {_row_text(v[e.index or 0])}", index=e.index) from None
+    off = input_deviation(v, "quat", c) > tol
+    if c.strict and off.any():
+        i = _first_bad(off) or 0
+        norm = float(np.linalg.norm(v[i]))
+        raise NotNormalizedError(
+            f"quaternion is not of unit length: |q| = {norm:.10g}: {_row_text(v[i])}", index=i
+        )
+    return unit, off
 
 
 def _quat_out(q: Array, c: Conventions) -> tuple[Array, None]:
@@ -169,21 +205,21 @@ def _quat_out(q: Array, c: Conventions) -> tuple[Array, None]:
     return (quat_xyzw_from_wxyz(q) if c.xyzw else q), None
 
 
-def _matrix_in(v: Array, c: Conventions) -> tuple[Array, NDArray[np.bool_] | None]:
+def _matrix_in(v: Array, c: Conventions, tol: Any) -> tuple[Array, NDArray[np.bool_] | None]:
     m = v.reshape(-1, 3, 3)
     if c.passive:
         m = m.swapaxes(-1, -2)
     fixed = None
     if c.orthonormalize:
         det = np.linalg.det(m)
-        fixed = (orthonormal_error(m) > ORTHONORMAL_TOL) & (det > 0)
+        fixed = (orthonormal_error(m) > tol) & (det > 0)
         if fixed.any():
             m = m.copy()
             m[fixed] = nearest_rotation(m[fixed])
     try:
-        check_rotation_matrix(m, tol=ORTHONORMAL_TOL)
+        check_rotation_matrix(m, tol=tol)
     except XformtreeError as e:
-        raise XformtreeError(
+        raise type(e)(
             f"{e.message}; matrix rows: {_row_text(v[e.index or 0])}", index=e.index
         ) from None
     return _quat_from_matrix(m), fixed
@@ -196,7 +232,7 @@ def _matrix_out(q: Array, c: Conventions) -> tuple[Array, None]:
     return m.reshape(-1, 9), None
 
 
-def _axis_angle_in(v: Array, c: Conventions) -> tuple[Array, None]:
+def _axis_angle_in(v: Array, c: Conventions, tol: Any) -> tuple[Array, None]:
     try:
         return quat_from_axis_angle(v[:, :3], v[:, 3], degrees=c.degrees), None
     except XformtreeError as e:
@@ -208,8 +244,11 @@ def _axis_angle_out(q: Array, c: Conventions) -> tuple[Array, None]:
     return np.concatenate([axis, angle[:, None]], axis=1), None
 
 
-def _rotvec_in(v: Array, c: Conventions) -> tuple[Array, None]:
-    return quat_from_rotvec(v, degrees=c.degrees), None
+def _rotvec_in(v: Array, c: Conventions, tol: Any) -> tuple[Array, None]:
+    try:
+        return quat_from_rotvec(v, degrees=c.degrees), None
+    except XformtreeError as e:
+        raise XformtreeError(f"{e.message}: {_row_text(v[e.index or 0])}", index=e.index) from None
 
 
 def _rotvec_out(q: Array, c: Conventions) -> tuple[Array, None]:
@@ -254,13 +293,36 @@ REPRESENTATIONS: dict[str, Representation] = {
 }
 
 
-def convert_rotations(values: ArrayLike, src: str, dst: str, conv: Conventions) -> Converted:
+def input_deviation(values: ArrayLike, src: str, conv: Conventions) -> Array:
+    """How far each input row is from an exact rotation: | |q| − 1 | for quaternions,
+    max |MᵀM − I| for matrices, 0 for the other representations (N,)."""
+    v = np.asarray(values, dtype=np.float64)
+    with np.errstate(all="ignore"):
+        if src == "quat":
+            s = np.abs(v).max(axis=1, keepdims=True)
+            s = np.where(s > 0, s, 1.0)
+            return np.abs(np.linalg.norm(v / s, axis=1) * s[:, 0] - 1.0)
+        if src == "matrix":
+            return orthonormal_error(v.reshape(-1, 3, 3))
+    return np.zeros(len(v))
+
+
+def convert_rotations(
+    values: ArrayLike,
+    src: str,
+    dst: str,
+    conv: Conventions,
+    *,
+    tol: ArrayLike = ORTHONORMAL_TOL,
+) -> Converted:
     """Convert rows of ``src`` values (N, width) to ``dst`` values.
 
+    ``tol``: orthonormality of matrix inputs and unit length of quaternion inputs, one
+    value or one per row (``input_tolerance`` of the decimals each row was given with).
     Raises XformtreeError with ``index`` at the first bad row: a non-finite value, a zero
-    quaternion or axis, a matrix that is not a rotation (det <= 0 or not orthonormal within
-    1e-6 unless ``conv.orthonormalize``), or gimbal lock in an Euler output with
-    ``conv.strict``.
+    quaternion or axis, a matrix that is not a rotation (det <= 0, or
+    NotOrthonormalError unless ``conv.orthonormalize``), a result that is not finite;
+    with ``conv.strict`` also GimbalLockError and NotNormalizedError.
     """
     try:
         r_in, r_out = REPRESENTATIONS[src], REPRESENTATIONS[dst]
@@ -272,22 +334,36 @@ def convert_rotations(values: ArrayLike, src: str, dst: str, conv: Conventions) 
     v = np.asarray(values, dtype=np.float64)
     if v.ndim != 2 or v.shape[1] != r_in.width:
         raise XformtreeError(f"expected {src} rows of {r_in.width} values, got shape {v.shape}")
+    n = len(v)
+    tols = np.broadcast_to(np.asarray(tol, dtype=np.float64), (n,))
     finite = np.isfinite(v).all(axis=1)
     if not finite.all():
         i = _first_bad(~finite)
         assert i is not None
         bad = v[i][~np.isfinite(v[i])][0]
         raise XformtreeError(f"{bad} is not a finite number: {_row_text(v[i])}", index=i)
-    q, fixed = r_in.to_quat(v, conv)
-    out, gimbal = r_out.from_quat(q, conv)
-    n = len(v)
+    with np.errstate(all="ignore"):
+        q, flags = r_in.to_quat(v, conv, tols)
+        out, gimbal = r_out.from_quat(q, conv)
+    ok = np.isfinite(out).all(axis=1)
+    if not ok.all():
+        i = _first_bad(~ok) or 0
+        raise XformtreeError(
+            f"the {dst} result is not finite (the input is too large to convert): "
+            f"{_row_text(v[i])}",
+            index=i,
+        )
     gimbal = np.zeros(n, bool) if gimbal is None else gimbal
     if conv.strict and gimbal.any():
         i = _first_bad(gimbal)
-        raise XformtreeError(
+        raise GimbalLockError(
             f"gimbal lock converting {_row_text(v[i or 0])} to Euler "
             f"{conv.target_seq.scipy}: only the sum or difference of the outer angles is "
-            "defined (remove --strict to get a valid triple with the third angle 0)",
+            "defined",
             index=i,
         )
-    return Converted(out, gimbal, np.zeros(n, bool) if fixed is None else fixed)
+    none = np.zeros(n, bool)
+    fixed = flags if src == "matrix" and flags is not None else none
+    normalized = flags if src == "quat" and flags is not None else none
+    norms = np.linalg.norm(v, axis=1) if src == "quat" else np.ones(n)
+    return Converted(out, gimbal, fixed, normalized, norms)
