@@ -541,4 +541,4 @@ def test_text_rows_huge_values_warn_nothing():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         out = _format.text_rows(np.array([[1e308, 0.5, -1e-9]]), 6)
-    assert out == f"{1e308:.0f} 0.5 0\n"
+    assert out == "1e+308 0.5 0\n"

@@ -14,7 +14,8 @@ import click
 
 from ..options import Command, debug_option, format_option, scene_argument, time_option
 from ..render import format as _format
-from .world import join_lines, write
+from ..render.output import write
+from ..render.scene import join_lines
 
 __all__ = ["check"]
 

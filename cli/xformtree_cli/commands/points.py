@@ -25,7 +25,7 @@ from ..options import (
     time_option,
 )
 from ..render import format as _format
-from .world import write
+from ..render.output import write
 
 __all__ = ["points"]
 
@@ -104,6 +104,9 @@ def points(
     """
     from xformtree.jobs.points import iter_transformed_rows
     from xformtree.scene.queries import relative_matrix
+    from xformtree.scene.report import time_info
+
+    from ..render.scene import time_text
 
     if vectors and normals:
         raise click.UsageError("give --vectors or --normals, not both", ctx=ctx)
@@ -126,12 +129,9 @@ def points(
         if fmt == "csv":
             write(_format.csv_header(["x", "y", "z"]))
         elif fmt == "text":
-            write(f"# {_W[kind]} from {from_path} to {to_path}; column vectors; {_time(time)}\n")
+            when = time_text(time_info(sc, time))
+            write(f"# {_W[kind]} from {from_path} to {to_path}; column vectors; {when}\n")
         _emit(blocks, fmt, precision, conv)
-
-
-def _time(time: float | None) -> str:
-    return "time: default" if time is None else f"time: {time:g}"
 
 
 def _emit(blocks: Any, fmt: str, precision: int, conv: dict[str, Any]) -> None:

@@ -1,7 +1,9 @@
 """Number formatting shared by every command: text, csv and json, a whole block at once.
 
 - text: rounded to ``precision`` decimals, trailing zeros trimmed, ``-0`` printed as ``0``
-  (``0.707107 0.707107 0 0``), values separated by one space, one row per line.
+  (``0.707107 0.707107 0 0``), values separated by one space, one row per line; a value
+  of magnitude ``BIG`` (1e15) or more in scientific notation with ``precision + 1``
+  significant digits (``1e+308``, not 309 digits).
 - csv / json: full precision, the shortest repr that round-trips (Python's ``repr``).
 
 Blocks are formatted with one ``%``-format of a row template repeated per row (or one
@@ -18,6 +20,7 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "BIG",
     "csv_header",
     "csv_rows",
     "format_number",
@@ -49,6 +52,9 @@ def _trim(text: str, precision: int, sep: str = " ") -> str:
         text = text.replace("." + sep, sep).replace(".\n", "\n")
     return text
 
+
+#: From this magnitude on, text output is scientific (%g-like).
+BIG = 1e15
 
 # Exactness limit of the vectorized path: |v|·10^p must stay well inside float64's integers.
 _MAX_FAST_PRECISION = 12
@@ -91,6 +97,10 @@ def text_rows(values: np.ndarray, precision: int = 6, sep: str = " ") -> str:
     n, w = v.shape
     if n == 0:
         return ""
+    with np.errstate(invalid="ignore"):
+        big = np.abs(v) >= BIG
+    if big.any():
+        return _text_rows_big(v, big & np.isfinite(v), precision, sep)
     if precision > _MAX_FAST_PRECISION or not np.isfinite(v).all():
         template = sep.join([f"%.{precision}f"] * w) + "\n"
         return _trim((template * n) % tuple(v.ravel().tolist()), precision, sep)
@@ -104,6 +114,20 @@ def text_rows(values: np.ndarray, precision: int = 6, sep: str = " ") -> str:
     last[-1] = 1
     template = "".join(specs[last, d].ravel().tolist())
     return template % tuple(v.ravel().tolist())
+
+
+def _text_rows_big(v: np.ndarray, big: np.ndarray, precision: int, sep: str) -> str:
+    """``text_rows`` for a block holding huge values (rare): one value at a time."""
+    fixed = f"%.{precision}f"
+    sci = f"%.{min(precision + 1, 17)}g"
+    lines = []
+    for row, row_big in zip(v.tolist(), big.tolist(), strict=True):
+        tokens = [
+            sci % x if b else _trim(fixed % x + sep, precision, sep)[: -len(sep)]
+            for x, b in zip(row, row_big, strict=True)
+        ]
+        lines.append(sep.join(tokens) + "\n")
+    return "".join(lines)
 
 
 def format_number(x: float, precision: int = 6) -> str:
