@@ -8,7 +8,6 @@ runs it with the chosen executor, prints progress and failures on stderr, writes
 from __future__ import annotations
 
 import sys
-import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -16,11 +15,12 @@ import click
 import numpy as np
 
 from xformtree.errors import XformtreeError
-from xformtree.jobs.batch import UNITS, BatchTransform, FileResult
+from xformtree.jobs.batch import UNITS, BatchTransform
 
-from ..errors import error, warn
+from ..errors import error
 from ..options import Command, debug_option, rotation_options
-from ..render import format as _format
+from ..render.output import write
+from ..render.progress import Progress, on_result, render_batch, summary
 
 __all__ = ["batch"]
 
@@ -186,7 +186,7 @@ def batch(
     dry_run: bool,
     no_fsync: bool,
 ) -> int:
-    from xformtree.jobs import batch as lib
+    from xformtree.jobs.batch_run import batch_job
 
     ctx = click.get_current_context()
     if rotate is not None and orient is not None:
@@ -213,7 +213,16 @@ def batch(
         units_from=units_from,
         units_to=units_to,
     )
-    plan = lib.plan_batch(
+    show = not dry_run and (progress if progress is not None else sys.stderr.isatty())
+    bars: list[Progress] = []
+
+    def start(plan: Any) -> None:
+        if show:
+            bars.append(Progress(len(plan.tasks)))
+        for r in plan.failed:
+            error(r.error or r.input)
+
+    outcome = batch_job(
         inputs,
         outdir,
         transform,
@@ -221,107 +230,41 @@ def batch(
         overwrite=overwrite,
         skip_existing=skip_existing,
         fsync=not no_fsync,
+        jobs=jobs,
+        executor=executor,
+        scheduler=scheduler,
+        dry=dry_run,
+        report_path=report_path,
+        on_plan=start,
+        on_result=lambda r, n, total: on_result(r, n, total, bars[0] if bars else None),
     )
+    if bars:
+        bars[0].close()
+    write(render_batch(outcome, outdir))
     if dry_run:
-        results = lib.dry_run(plan)
-        for r in results:
+        for r in outcome.results:
             if r.status == "failed":
                 error(r.error or r.input)
-            else:
-                click.echo(f"{r.status}\t{r.input}\t{r.output}")
-    else:
-        show = progress if progress is not None else sys.stderr.isatty()
-        bar = _Progress(len(plan.tasks)) if show else None
-        for r in plan.failed:
-            error(r.error or r.input)
-        results = lib.run_batch(
-            plan,
-            jobs=jobs,
-            executor=executor,
-            scheduler=scheduler,
-            progress=lambda r, n, total: _on_result(r, n, total, bar),
-        )
-        if bar is not None:
-            bar.close()
-    if report_path:
-        from xformtree.io import atomic
-
-        doc = lib.report_document(results, transform, outdir, executor=executor)
-        atomic.write_bytes(report_path, _format.json_document(doc).encode())
-    counts = {s: sum(r.status == s for r in results) for s in ("ok", "skipped", "failed")}
-    if not dry_run:
-        click.echo(
-            f"xformtree: {counts['ok']} written, {counts['skipped']} skipped, "
-            f"{counts['failed']} failed (output folder {outdir})",
-            err=True,
-        )
-    return 1 if counts["failed"] else 0
+    closing = summary(outcome, outdir)
+    if closing:
+        click.echo(closing, err=True)
+    return 1 if outcome.counts["failed"] else 0
 
 
 def _rotation(
     rotate: tuple[float, ...] | None, orient: tuple[float, ...] | None, conv: Any
 ) -> np.ndarray:
-    from xformtree.rotation.euler import matrix_from_euler
-    from xformtree.rotation.matrix import matrix_from_quat
-    from xformtree.rotation.quaternion import check_quat, quat_normalize, quat_wxyz_from_xyzw
+    from xformtree.rotation.spec import matrix_from_euler_or_quat
 
-    if rotate is not None:
-        angles = np.asarray(rotate, dtype=np.float64)
-        if not np.isfinite(angles).all():
-            raise XformtreeError(f"--rotate is not finite: {list(rotate)}")
-        return matrix_from_euler(angles, conv.seq, extrinsic=conv.extrinsic, degrees=conv.degrees)
-    if orient is not None:
-        q = np.asarray(orient, dtype=np.float64)
-        if conv.xyzw:
-            q = quat_wxyz_from_xyzw(q)
-        return matrix_from_quat(quat_normalize(check_quat(q, "--orient")))
-    return np.eye(3)
-
-
-class _Progress:
-    """A one-line progress bar on stderr, redrawn in place."""
-
-    def __init__(self, total: int) -> None:
-        self.total = total
-        self.start = time.monotonic()
-        self.last = 0.0
-        self.drawn = False
-
-    def draw(self, done: int, force: bool = False) -> None:
-        now = time.monotonic()
-        if not force and now - self.last < 0.1 and done < self.total:
-            return
-        self.last = now
-        width = 30
-        frac = done / self.total if self.total else 1.0
-        filled = int(round(width * frac))
-        rate = done / (now - self.start) if now > self.start else 0.0
-        line = (
-            f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{self.total} "
-            f"{100 * frac:3.0f}%  {rate:.1f} files/s"
+    try:
+        return matrix_from_euler_or_quat(
+            rotate,
+            orient,
+            seq=conv.seq,
+            extrinsic=conv.extrinsic,
+            degrees=conv.degrees,
+            xyzw=conv.xyzw,
         )
-        sys.stderr.write(line)
-        sys.stderr.flush()
-        self.drawn = True
-
-    def clear(self) -> None:
-        if self.drawn:
-            sys.stderr.write("\r\033[K")
-            sys.stderr.flush()
-
-    def close(self) -> None:
-        self.draw(self.total if self.total else 0, force=True)
-        sys.stderr.write("\n")
-        sys.stderr.flush()
-
-
-def _on_result(r: FileResult, done: int, total: int, bar: _Progress | None) -> None:
-    if r.status == "failed" or r.warnings:
-        if bar is not None:
-            bar.clear()
-        for w in r.warnings:
-            warn(w)
-        if r.status == "failed":
-            error(r.error or r.input)
-    if bar is not None:
-        bar.draw(done, force=r.status == "failed")
+    except XformtreeError as e:
+        flag = "--rotate" if rotate is not None else "--orient"
+        raise XformtreeError(f"{flag}: {e.message}") from None
