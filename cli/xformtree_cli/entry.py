@@ -14,16 +14,7 @@ closed stdout instead of writing into some other file.
 import os
 import signal
 
-MESSAGE = b"xformtree: interrupted\n"
-EXIT_INTERRUPT = 130
-
-
-def _exit_interrupted(signum: int, frame: object) -> None:
-    try:
-        os.write(2, MESSAGE)
-    except OSError:
-        pass
-    os._exit(EXIT_INTERRUPT)
+from . import _exit_interrupted
 
 
 def _occupy_closed_fds() -> tuple[int, ...]:

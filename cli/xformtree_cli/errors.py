@@ -116,9 +116,18 @@ _main_pid = -1
 
 def _interrupt(signum: int, frame: Any) -> None:
     """SIGINT while a command runs: KeyboardInterrupt in the main process (clean-up code
-    runs, then ``run`` reports it); a forked worker just ends (its parent reports)."""
+    runs, then ``run`` reports it); a forked worker just ends (its parent reports).
+
+    Inside an import the exception could be swallowed (pxr's C++ module loader catches
+    it, prints a traceback and goes on), so there the process ends at once: nothing has
+    been written half-way, as every output file is written atomically."""
     if os.getpid() != _main_pid:
         os._exit(EXIT_INTERRUPT)
+    f = frame
+    while f is not None:
+        if f.f_code.co_filename.startswith("<frozen importlib"):
+            _exit_at_once(signum, frame)
+        f = f.f_back
     raise KeyboardInterrupt
 
 

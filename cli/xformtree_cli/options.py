@@ -5,7 +5,7 @@ Scene commands share ``scene_argument``, ``time_option``, ``euler_order_option``
 ``usd_layout_option``, and load their scene with ``load_scene`` (missing meshes become
 warnings there, once).
 ``rotation_options(...)`` adds the rotation-convention flags and hands the command one
-``conv: Conventions`` argument built from them, applying SPEC.md's defaults in one place
+``conv: Conventions`` argument built from them, applying the documented defaults in one place
 (sequence ``xyz`` extrinsic, active, degrees, quaternions w x y z, canonical output).
 """
 

@@ -47,7 +47,7 @@ _STDIN = "<stdin>"
 
 
 class _ValuesCommand(Command):
-    """A command whose trailing numbers may be negative (``-30``), as SPEC.md requires.
+    """A command whose trailing numbers may be negative (``-30`` is a value, not an option).
 
     Unknown ``-x`` tokens reach the VALUES argument; those that are not numbers are
     reported as unknown options (exit 2), with click's "did you mean" suggestions.

@@ -61,7 +61,7 @@ DECOMPOSITION_COLUMNS = [
 
 
 def convention(usd_layout: bool, decompose: bool = False) -> dict[str, Any]:
-    """The json "convention" object (SPEC.md's keys, plus what the options changed)."""
+    """The json "convention" object (vectors and layout, plus what the options changed)."""
     conv: dict[str, Any] = (
         {"vectors": "row", "layout": "rows", "usd_layout": True}
         if usd_layout
