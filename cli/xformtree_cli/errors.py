@@ -72,9 +72,15 @@ def _show_warning(
     if issubclass(category, XformtreeWarning):
         warn(str(message))
     elif issubclass(category, RuntimeWarning):  # numpy's floating-point warnings
-        warn(f"numerical problem in the computation: {message}")
+        text = str(message)
+        if text not in _said:  # once each: a stack of matrices warns per operation
+            _said.add(text)
+            warn(f"numerical trouble ({text}): values too large or too small to compute")
     else:
         warn(f"{category.__name__}: {message}")
+
+
+_said: set[str] = set()
 
 
 def _restore_sigpipe() -> None:

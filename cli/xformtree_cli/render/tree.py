@@ -142,7 +142,8 @@ def _text(rep: TreeReport, scene: str, precision: int) -> str:
     if rep.world is not None and rep.world_decomposition is not None:
         wdec = rep.world_decomposition
         world_t = rep.world[:, :3, 3]
-        columns.append(("world translate", _col(world_t, np.isfinite(world_t).all(1), precision)))
+        t_ok = np.isfinite(world_t).all(axis=1)
+        columns.append(("world translate", _col(world_t, t_ok, precision, t_ok)))
         wfin = np.isfinite(rep.world).all(axis=(1, 2))
         columns.append((f"world rotate {seq.scipy}", _col(wdec.euler, wdec.valid, precision, wfin)))
     columns.append(("notes", _notes(rep)))

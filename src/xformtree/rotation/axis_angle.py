@@ -45,11 +45,16 @@ def quat_from_axis_angle(axis: ArrayLike, angle: ArrayLike, *, degrees: bool = F
     ang = np.asarray(angle, dtype=np.float64)
     if not np.isfinite(ang).all():
         raise XformtreeError("angle is not finite", index=_first_bad(~np.isfinite(ang)))
-    norm = np.linalg.norm(ax, axis=-1)
-    if not (norm > 0).all():
+    # Scaled by the largest component first: |axis| of huge or tiny axes neither
+    # overflows nor underflows (the direction is all that counts).
+    big = np.abs(ax).max(axis=-1, keepdims=True)
+    if not (big > 0).all():
         raise XformtreeError(
-            "axis has zero length: a rotation axis needs a direction", index=_first_bad(norm == 0)
+            "axis has zero length: a rotation axis needs a direction",
+            index=_first_bad(big[..., 0] == 0),
         )
+    ax = ax / big
+    norm = np.linalg.norm(ax, axis=-1)
     half = ang * (np.pi / 360.0 if degrees else 0.5)
     try:
         shape = np.broadcast_shapes(norm.shape, half.shape)

@@ -36,7 +36,7 @@ from ..errors import XformtreeError
 from .axis_angle import axis_angle_from_quat, quat_from_axis_angle, quat_from_rotvec
 from .euler import SEQUENCES, EulerSeq, euler_from_quat, quat_from_euler
 from .matrix import matrix_from_quat, nearest_rotation, orthonormal_error, quat_from_matrix
-from .quaternion import check_quat, quat_canonical, quat_xyzw_from_wxyz
+from .quaternion import check_quat, quat_canonical, quat_normalize, quat_xyzw_from_wxyz
 
 if TYPE_CHECKING:
     from .registry import Conventions
@@ -176,8 +176,9 @@ def _read_input(
     elif src == "quat":
         order = "xyzw" if conv.xyzw else "wxyz"
         qin = check_quat(np.roll(v, 1) if conv.xyzw else v, name="quaternion")
-        norm = float(np.sqrt(qin @ qin))
-        qn = qin / norm
+        big = float(np.abs(qin).max())
+        norm = float(np.linalg.norm(qin / big)) * big  # inf only if |q| itself overflows
+        qn = quat_normalize(qin)
         q = quat_canonical(qn)
         text = f"quaternion {' '.join(order)} = {_vec(v)}"
         if abs(norm - 1.0) > tol:
@@ -368,7 +369,8 @@ def explain_rotation(
         bad = v[~np.isfinite(v)][0]
         raise XformtreeError(f"{bad} is not a finite number: {' '.join(_g(x) for x in v)}")
 
-    q, info, warnings, non_canonical = _read_input(v, src, conv, tol)
+    with np.errstate(all="ignore"):  # huge inputs: det or |MᵀM − I| may be inf, said below
+        q, info, warnings, non_canonical = _read_input(v, src, conv, tol)
     m = matrix_from_quat(q)
     axis, angle = axis_angle_from_quat(q)
     angle = float(angle)
