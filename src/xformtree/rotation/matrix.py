@@ -40,7 +40,9 @@ def input_tolerance(decimals: ArrayLike | None) -> Array | float:
     ``None`` or a negative entry means exact values (integers): 1e-6."""
     if decimals is None:
         return ORTHONORMAL_TOL
-    n = np.asarray(decimals, dtype=np.float64)
+    n = check_shape(decimals, (), "decimals")
+    if np.isnan(n).any():
+        raise XformtreeError("`decimals` is not a number")
     tol = np.maximum(ORTHONORMAL_TOL, 3.0 * 10.0 ** -np.where(n < 0, np.inf, n))
     return float(tol) if tol.ndim == 0 else tol
 
@@ -106,8 +108,12 @@ def _quat_from_matrix(m: Array) -> Array:
 
 
 def orthonormal_error(m: ArrayLike) -> Array:
-    """max |MᵀM − I| per matrix: 0 for an exact rotation or reflection."""
+    """max |MᵀM − I| per matrix: 0 for an exact rotation or reflection (inf when the
+    product overflows)."""
     m = check_shape(m, (3, 3), "m")
+    finite = np.isfinite(m).all(axis=(-2, -1))
+    if not finite.all():
+        raise XformtreeError("`m` is not finite", index=_first_bad(~finite))
     gram = np.einsum("...ki,...kj->...ij", m, m)
     return np.abs(gram - np.eye(3)).max(axis=(-2, -1))
 

@@ -48,6 +48,7 @@ from .matrix import (
 from .quaternion import (
     _first_bad,
     check_quat,
+    check_shape,
     quat_canonical,
     quat_normalize,
     quat_wxyz_from_xyzw,
@@ -296,7 +297,14 @@ REPRESENTATIONS: dict[str, Representation] = {
 def input_deviation(values: ArrayLike, src: str, conv: Conventions) -> Array:
     """How far each input row is from an exact rotation: | |q| − 1 | for quaternions,
     max |MᵀM − I| for matrices, 0 for the other representations (N,)."""
-    v = np.asarray(values, dtype=np.float64)
+    if src not in REPRESENTATIONS:
+        raise XformtreeError(
+            f"unknown rotation representation {src!r}: expected one of "
+            + ", ".join(REPRESENTATIONS)
+        )
+    v = check_shape(values, (REPRESENTATIONS[src].width,), "values")
+    if v.ndim != 2:
+        raise XformtreeError(f"expected `values` to be rows (n, width), got {v.shape}")
     with np.errstate(all="ignore"):
         if src == "quat":
             s = np.abs(v).max(axis=1, keepdims=True)

@@ -28,6 +28,8 @@ _PER_ROW_LIMIT = 256
 
 def fields_tolerance(fields: Sequence[str]) -> float:
     """The tolerance for one rotation written as ``fields`` (see ``input_tolerance``)."""
+    if isinstance(fields, str) or not all(isinstance(f, str) for f in fields):
+        raise XformtreeError(f"expected `fields` to be a sequence of strings, got {fields!r}")
     return float(input_tolerance(field_decimals(fields)))
 
 
