@@ -1,8 +1,9 @@
 """Start-up hygiene: ``xft rot``, ``xft --help`` and ``xft world/tree`` on a YAML scene must
 not import heavy modules (pxr, trimesh, scipy, matplotlib).
 
-The console script's entry point runs in a fresh interpreter; afterwards the wrapper
-prints ``sorted(sys.modules)`` to a side file, so stdout stays the command's own output.
+The console script's entry point (``xformtree_cli.entry``) runs in a fresh interpreter;
+afterwards the wrapper prints ``sorted(sys.modules)`` to a side file, so stdout stays the
+command's own output.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ HEAVY = ("pxr", "trimesh", "scipy", "matplotlib")
 WRAPPER = """
 import json, sys
 out_path, sys.argv = sys.argv[1], ["xft", *sys.argv[2:]]
-from xformtree_cli.main import main
+from xformtree_cli.entry import main
 try:
     main()
 except SystemExit as e:
@@ -73,3 +74,15 @@ def test_scene_inspection_imports_no_heavy_module(tmp_path, command):
     assert "/a/b" in proc.stdout or "└── b" in proc.stdout, proc.stdout
     assert "xformtree.scene.model" in report["modules"]  # the hook really saw a scene load
     assert heavy_in(report["modules"]) == []
+
+
+def test_the_interrupt_handler_comes_before_any_third_party_import():
+    """The console script's first import (the package) already handles Ctrl-C, and the
+    entry module itself loads nothing but the standard library."""
+    code = (
+        "import sys; sys.argv = ['xft']; import signal, xformtree_cli.entry as e; "
+        "print(signal.getsignal(signal.SIGINT).__module__, "
+        "sorted(m for m in ('click', 'numpy', 'xformtree') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.stdout.split(" ", 1) == ["xformtree_cli", "[]\n"], out.stderr

@@ -190,13 +190,15 @@ ROTATION_FLAGS: dict[str, Callable[[F], F]] = {
     "strict": click.option(
         "--strict",
         is_flag=True,
-        help="Gimbal lock in an Euler output is an error instead of a warning.",
+        help="Errors instead of warnings: gimbal lock in an Euler output, a quaternion "
+        "input not of unit length.",
     ),
     "orthonormalize": click.option(
         "--orthonormalize",
         is_flag=True,
         help="Replace a non-orthonormal input matrix by the nearest rotation (SVD), "
-        "with a warning, instead of failing.",
+        "with a warning, instead of failing. A matrix given with n decimals is "
+        "orthonormal within max(1e-6, 3·10^-n).",
     ),
 }
 

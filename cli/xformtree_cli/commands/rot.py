@@ -248,6 +248,13 @@ def rot() -> None:
     axes in sequence order), quat w x y z (x y z w with --xyzw), matrix 9 values row
     by row, axis-angle ax ay az angle, rotvec x y z. Degrees unless --radians; active
     rotations unless --passive; output quaternions have w >= 0 unless --no-canonical.
+
+    Input is judged at the precision it is written with: a matrix (or quaternion) whose
+    values have n decimals must be orthonormal (of unit length) within
+    max(1e-6, 3·10^-n), so this tool's own 6-decimal text reads back. Beyond that a
+    quaternion is normalized with a warning (once per stream; --strict: an error) and a
+    matrix is an error (--orthonormalize: its nearest rotation). Results that are not
+    finite are errors.
     """
 
 
