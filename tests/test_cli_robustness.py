@@ -336,3 +336,12 @@ def test_yaml_headers_name_first_keys():
     assert res.stdout.splitlines()[0].endswith("; time: default (keyed frames at their first key)")
     res = xft("relative", CHAIN, "/a/b", "/a", "--time", "2")
     assert "time: 2 (keyed frames sampled there, clamped to their keys)" in res.stdout
+
+
+def test_slerp_says_which_input_it_normalized():
+    res = xft("rot", "slerp", "1", "0", "0", "0", "0", "0", "0", "2", "--t", "0.5")
+    assert res.returncode == 0
+    (line,) = stderr_lines(res)
+    assert line == "xformtree: warning: Q2: quaternion norm 2 is not 1: normalized"
+    want = Rotation.from_euler("z", 90, degrees=True).as_quat(scalar_first=True)  # half of 180°
+    np.testing.assert_allclose(floats(res.stdout)[0], [0.5, *want], atol=5e-7)

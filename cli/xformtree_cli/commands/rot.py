@@ -364,9 +364,23 @@ def slerp_command(
     t = t_values if t_values is not None else np.linspace(0.0, 1.0, (steps or 10) + 1)
     order = ["x", "y", "z", "w"] if conv.xyzw else ["w", "x", "y", "z"]
     columns = [f"{n}1" for n in order] + [f"{n}2" for n in order]
-    q, _ = _parse_values(ctx, quats, 8, "Q1 Q2", columns)
+    q, fields = _parse_values(ctx, quats, 8, "Q1 Q2", columns)
     path = slerp_path(q[:4], q[4:], t, xyzw=conv.xyzw, canonical=conv.canonical)
+    for label, k in (("Q1", 0), ("Q2", 4)):
+        norm = _off_unit(q[k : k + 4], fields[k : k + 4], conv)
+        if norm is not None:
+            warn(f"{label}: {_norm_text(norm).replace(' (--strict makes this an error)', '')}")
     write(render_slerp(t, path, fmt, precision, conv))
+
+
+def _off_unit(q: np.ndarray, fields: Sequence[str], conv: Conventions) -> float | None:
+    """|q| when it is off unit length beyond the tolerance of its decimals, else None."""
+    from xformtree.rotation.registry import input_deviation
+    from xformtree.rotation.stream import fields_tolerance
+
+    if input_deviation(q[None, :], "quat", conv)[0] > fields_tolerance(fields):
+        return float(np.linalg.norm(q))
+    return None
 
 
 # --- explain -----------------------------------------------------------------------------
