@@ -177,7 +177,7 @@ def test_not_normalized_follows_the_decimals_given(q, warned):
 # --- Ctrl-C ---------------------------------------------------------------------------------
 
 
-def interrupted(args: list[str], delay: float, cwd: str | None = None) -> tuple[int, bytes, bytes]:
+def _interrupt_once(args: list[str], delay: float, cwd: str | None) -> tuple[int, bytes, bytes]:
     proc = subprocess.Popen(
         [str(XFT), *args],
         stdin=subprocess.PIPE,
@@ -189,6 +189,24 @@ def interrupted(args: list[str], delay: float, cwd: str | None = None) -> tuple[
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=TIMEOUT)  # closes stdin only after the signal
     return proc.returncode, out, err
+
+
+def _before_any_package_code(err: bytes) -> bool:
+    """The signal came while Python itself was starting (site, .pth files, the launcher's
+    first import): before the package's first line runs, nothing of ours can answer."""
+    return b"xformtree" not in err and (
+        b"init_import_site" in err or b"KeyboardInterrupt" in err or err == b""
+    )
+
+
+def interrupted(args: list[str], delay: float, cwd: str | None = None) -> tuple[int, bytes, bytes]:
+    """SIGINT ``delay`` seconds after the start; retried later (up to 5 times) when it
+    landed in Python's own start-up, which takes longer on a loaded machine."""
+    for attempt in range(5):
+        code, out, err = _interrupt_once(args, delay + 0.1 * attempt, cwd)
+        if not (code != 0 and _before_any_package_code(err)):
+            break
+    return code, out, err
 
 
 @pytest.mark.parametrize("delay", [0.1, 0.25, 0.5, 0.8, 1.2, 2.0])

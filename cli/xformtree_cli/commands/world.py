@@ -39,6 +39,12 @@ __all__ = ["world"]
     help="Add translate, quaternion (w x y z), Euler angles (--order, degrees), scale "
     "and shear (M = T·R·S·H).",
 )
+@click.option(
+    "--joints-stream",
+    is_flag=True,
+    help="Robots: read a header of joint names and rows of joint values from stdin and "
+    "stream the poses of the PATH links per row (csv path,m00..m33; text; JSON Lines).",
+)
 @euler_order_option
 @usd_layout_option
 @time_option
@@ -50,6 +56,7 @@ def world(
     patterns: tuple[str, ...],
     relative_to: str | None,
     decompose: bool,
+    joints_stream: bool,
     order: str,
     usd_layout: bool,
     time: float | None,
@@ -63,6 +70,12 @@ def world(
     xft world samples/robot_arm.yaml
     xft world samples/robot_arm.yaml /base/shoulder/elbow --decompose --format json
     """
+    if joints_stream:
+        if decompose or relative_to is not None:
+            raise click.UsageError("--joints-stream prints matrices only")
+        from .joints_stream import stream_poses
+
+        return stream_poses(scene, patterns, fmt, precision, usd_layout)
     from xformtree.scene.report import world_report
 
     report = world_report(

@@ -11,7 +11,7 @@ from xformtree.jobs.batch_run import BatchOutcome
 
 from ..errors import error, warn
 
-__all__ = ["Progress", "on_result", "render_batch", "summary"]
+__all__ = ["Progress", "on_result", "render_batch", "shown", "summary"]
 
 
 class Progress:
@@ -69,7 +69,9 @@ def render_batch(outcome: BatchOutcome, outdir: str) -> str:
     if not outcome.dry_run:
         return ""
     return "".join(
-        f"{r.status}\t{r.input}\t{r.output}\n" for r in outcome.results if r.status != "failed"
+        f"{r.status}\t{shown(r.input)}\t{shown(r.output or r.note or '')}\n"
+        for r in outcome.results
+        if r.status != "failed"
     )
 
 
@@ -82,3 +84,20 @@ def summary(outcome: BatchOutcome, outdir: str) -> str | None:
         f"xformtree: {c['ok']} written, {c['skipped']} skipped, {c['failed']} failed "
         f"(output folder {outdir})"
     )
+
+
+def shown(name: str) -> str:
+    """A path for a tab-separated line: backslashes, tabs, newlines and other control
+    characters escaped (``\\t``, ``\\n``, ``\\x1b``), so each entry stays one line of
+    three fields."""
+    out = []
+    for ch in name:
+        if ch == "\\":
+            out.append("\\\\")
+        elif ch in "\t\n\r":
+            out.append({"\t": "\\t", "\n": "\\n", "\r": "\\r"}[ch])
+        elif not ch.isprintable():
+            out.append(f"\\x{ord(ch):02x}" if ord(ch) < 256 else f"\\u{ord(ch):04x}")
+        else:
+            out.append(ch)
+    return "".join(out)

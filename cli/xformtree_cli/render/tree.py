@@ -172,6 +172,7 @@ def _notes(rep: TreeReport) -> np.ndarray:
             parts.append("shear " + _format.text_rows(note["shear"], 6).strip())
         if note.get("mirror"):
             parts.append("mirror")
+        parts += note.get("reader", [])
         if "instance_of" in note:
             parts.append(f"instance of {note['instance_of']}")
         if note.get("keyframed"):

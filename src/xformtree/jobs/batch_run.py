@@ -13,7 +13,15 @@ from typing import Any
 
 import numpy as np
 
-from .batch import BatchPlan, BatchTransform, FileResult, dry_run, plan_batch, report_document
+from .batch import (
+    BatchPlan,
+    BatchTransform,
+    FileResult,
+    dry_run,
+    plan_batch,
+    report_document,
+    write_report,
+)
 from .batch import run_batch as _run_batch
 
 __all__ = ["BatchOutcome", "batch_job"]
@@ -66,8 +74,9 @@ def batch_job(
     on_result: Callable[[FileResult, int, int], None] | None = None,
 ) -> BatchOutcome:
     """Plan the run, then run it (``dry``: only say what would be written), then write
-    the JSON report to ``report_path`` atomically. ``on_plan(plan)`` is called once
-    before any file is processed (not for a dry run); ``on_result(result, done, total)``
+    the JSON report to ``report_path`` (checked with the plan, written atomically).
+    ``on_plan(plan)`` is called once before any file is processed (not for a dry run:
+    its ``failed`` and ``skipped`` entries are then known); ``on_result(result, done, total)``
     as each file finishes."""
     plan = plan_batch(
         inputs,
@@ -77,6 +86,7 @@ def batch_job(
         overwrite=overwrite,
         skip_existing=skip_existing,
         fsync=fsync,
+        report=report_path,
     )
     if dry:
         results = dry_run(plan)
@@ -87,8 +97,6 @@ def batch_job(
             plan, jobs=jobs, executor=executor, scheduler=scheduler, progress=on_result
         )
     if report_path:
-        from ..io import atomic
-
         doc = report_document(results, transform, outdir, executor=executor)
-        atomic.write_bytes(report_path, (json.dumps(_plain(doc)) + "\n").encode())
+        write_report(plan, (json.dumps(_plain(doc)) + "\n").encode())
     return BatchOutcome(results, dry)

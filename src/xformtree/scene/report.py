@@ -153,7 +153,8 @@ class TreeReport:
 
     def notes(self) -> list[dict[str, Any]]:
         """Per frame what a reader should know besides the numbers: shear (xy, xz, yz),
-        mirror, instance_of, keyframed, mesh (only the keys that apply)."""
+        mirror, the reader's own lines (``reader``: URDF joints), instance_of, keyframed,
+        mesh (only the keys that apply)."""
         dec = self.local_decomposition
         shear = dec.valid & (np.abs(np.nan_to_num(dec.shear)) > 1e-12).any(axis=1)
         mirror = dec.valid & (np.nan_to_num(dec.scale[:, 0]) < 0)
@@ -164,6 +165,9 @@ class TreeReport:
             if mirror[i]:
                 out[i]["mirror"] = True
         for i, f in enumerate(self.frames):
+            lines = getattr(f, "notes", None)
+            if lines:
+                out[i]["reader"] = list(lines)
             if f.instance_of:
                 out[i]["instance_of"] = f.instance_of
             if f.track is not None:
