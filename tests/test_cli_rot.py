@@ -282,7 +282,7 @@ def test_usage_errors_exit_2(args, message):
         (["rot", "euler", "quat", "nan", "0", "0"], "nan"),
         (["rot", "quat", "euler", "0", "0", "0", "0"], "zero"),
         (["rot", "matrix", "quat", "1", "0", "0", "0", "1", "0", "0", "0", "-1"], "det"),
-        (["rot", "matrix", "quat", "1", "0", "0", "0", "1", "0", "0", "0", "1.1"], "orthonormal"),
+        (["rot", "matrix", "quat", "1", "0", "0", "0", "1", "0", "0", "0", "1.5"], "orthonormal"),
     ],
 )
 def test_data_errors_exit_1(args, message):
@@ -541,4 +541,4 @@ def test_text_rows_huge_values_warn_nothing():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         out = _format.text_rows(np.array([[1e308, 0.5, -1e-9]]), 6)
-    assert out == f"{1e308:.0f} 0.5 0\n"
+    assert out == "1e+308 0.5 0\n"

@@ -17,12 +17,25 @@ import numpy as np
 
 from xformtree.errors import XformtreeError
 from xformtree.io.textrows import iter_row_chunks, parse_number
-from xformtree.rotation.registry import REPRESENTATIONS, Conventions, convert_rotations
+from xformtree.rotation.matrix import NotOrthonormalError
+from xformtree.rotation.registry import (
+    REPRESENTATIONS,
+    Conventions,
+    GimbalLockError,
+    NotNormalizedError,
+)
 
 from ..errors import warn
-from ..options import debug_option, format_option, precision_option, rotation_options
-from ..render import format as _format
-from .rot_streams import StreamFlags, check_stream_flags, kept_json_rows, stream_options
+from ..options import (
+    Command,
+    debug_option,
+    format_option,
+    precision_option,
+    rotation_options,
+)
+from ..render.output import write
+from ..render.rotation import RotationOutput, render_slerp
+from .rot_streams import StreamFlags, check_stream_flags, stream_options
 
 __all__ = ["rot"]
 
@@ -34,8 +47,8 @@ _STDIN = "<stdin>"
 # --- click plumbing --------------------------------------------------------------------
 
 
-class _ValuesCommand(click.Command):
-    """A command whose trailing numbers may be negative (``-30``), as SPEC.md requires.
+class _ValuesCommand(Command):
+    """A command whose trailing numbers may be negative (``-30`` is a value, not an option).
 
     Unknown ``-x`` tokens reach the VALUES argument; those that are not numbers are
     reported as unknown options (exit 2), with click's "did you mean" suggestions.
@@ -70,8 +83,8 @@ class _RotGroup(click.Group):
     def format_usage(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
         formatter.write_usage(ctx.command_path, "[OPTIONS] SRC DST [VALUES]...")
         formatter.write_usage(ctx.command_path, "slerp [OPTIONS] Q1 Q2")
-        formatter.write_usage(ctx.command_path, "spline --times T,… --at T,… < QUATS")
         formatter.write_usage(ctx.command_path, "explain [OPTIONS] SRC [VALUES]...")
+        formatter.write_usage(ctx.command_path, "spline --times T,… --at T,… < QUATS")
 
     def format_options(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
         # The conversion's options are the ones `xft rot SRC DST` takes.
@@ -83,8 +96,9 @@ class _RotGroup(click.Group):
 
 def _parse_values(
     ctx: click.Context, tokens: Sequence[str], width: int, what: str, columns: Sequence[str]
-) -> np.ndarray:
-    """Argument tokens -> (width,) floats; comma-separated tokens are split too."""
+) -> tuple[np.ndarray, list[str]]:
+    """Argument tokens -> (width,) floats and their fields; comma-separated tokens are split
+    too."""
     fields = [f for tok in tokens for f in tok.replace(",", " ").split()]
     numbers = []
     for f in fields:
@@ -102,7 +116,7 @@ def _parse_values(
         raise click.UsageError(
             f"{what} takes {width} numbers ({' '.join(columns)}), got {len(numbers)}", ctx=ctx
         )
-    return np.asarray(numbers, dtype=np.float64)
+    return np.asarray(numbers, dtype=np.float64), fields
 
 
 def _stdin_source() -> Any:
@@ -115,12 +129,6 @@ def _stdin_source() -> Any:
         return sys.stdin.buffer
 
 
-def _write(text: str) -> None:
-    if text:
-        sys.stdout.write(text)
-        sys.stdout.flush()
-
-
 def _reading_hint() -> None:
     if sys.stdin is not None and sys.stdin.isatty():
         click.echo(
@@ -131,51 +139,19 @@ def _reading_hint() -> None:
 
 # --- the conversion ----------------------------------------------------------------------
 
+#: The flag that lifts or changes each refusal: the library does not know the CLI's flags.
+_HINTS = {
+    GimbalLockError: "remove --strict to get a valid triple with the third angle 0",
+    NotNormalizedError: "remove --strict to normalize it with a warning",
+    NotOrthonormalError: "--orthonormalize uses the nearest rotation",
+}
 
-class _Output:
-    """Formats converted rows in the chosen format (a whole block per call)."""
 
-    def __init__(self, src: str, dst: str, fmt: str, precision: int, conv: Conventions) -> None:
-        rep = REPRESENTATIONS[dst]
-        self.fmt = fmt
-        self.precision = precision
-        self.columns = rep.columns(conv)
-        self.key = rep.json_key(conv)
-        self.convention = conv.describe(src, dst)
-        self.matrix = dst == "matrix"
-
-    layout: Any = None  # a ColumnLayout when streamed rows keep other columns
-
-    def header(self) -> str:
-        if self.fmt != "csv":
-            return ""
-        cols = self.layout.out_columns(self.columns) if self.layout else self.columns
-        return _format.csv_header(cols)
-
-    def rows(self, values: np.ndarray, raw: np.ndarray | None = None) -> str:
-        if self.layout is not None and self.layout.keep and raw is not None:
-            return self._kept_rows(values, raw)
-        if self.fmt == "text":
-            return _format.text_rows(values, self.precision)
-        if self.fmt == "csv":
-            return _format.csv_rows(values)
-        shaped = values.reshape(-1, 3, 3) if self.matrix else values
-        return _format.json_lines(shaped, self.key, {"convention": self.convention})
-
-    def _kept_rows(self, values: np.ndarray, raw: np.ndarray) -> str:
-        """Converted values with the kept columns in place (json: under "kept")."""
-        if self.fmt != "json":
-            return self.rows(self.layout.assemble(raw, values))
-        shape = (3, 3) if self.matrix else values.shape[1:]
-        extra = {"convention": self.convention}
-        return kept_json_rows(values, raw, self.layout, self.key, shape, extra)
-
-    def document(self, row: np.ndarray) -> str:
-        """One rotation given as arguments: json is one document, not JSON Lines."""
-        if self.fmt != "json":
-            return self.header() + self.rows(row[None, :])
-        value = row.reshape(3, 3) if self.matrix else row
-        return _format.json_document({self.key: value, "convention": self.convention})
+def _with_hint(e: XformtreeError) -> XformtreeError:
+    hint = next((h for cls, h in _HINTS.items() if isinstance(e, cls)), None)
+    if hint is None:
+        return e
+    return XformtreeError(f"{e.message} ({hint})", file=e.file, line=e.line, index=e.index)
 
 
 def _gimbal_text(conv: Conventions) -> str:
@@ -189,21 +165,37 @@ def _gimbal_text(conv: Conventions) -> str:
 
 
 _ORTHO_TEXT = (
-    "not orthonormal within 1e-6: replaced by the nearest rotation (SVD, --orthonormalize)"
+    "not orthonormal within the tolerance: replaced by the nearest rotation (SVD, --orthonormalize)"
 )
 
 
+def _norm_text(norm: float) -> str:
+    return f"quaternion norm {norm:.10g} is not 1: normalized (--strict makes this an error)"
+
+
 def _convert_one(
-    ctx: click.Context, src: str, dst: str, tokens: Sequence[str], out: _Output, conv: Conventions
+    ctx: click.Context,
+    src: str,
+    dst: str,
+    tokens: Sequence[str],
+    out: RotationOutput,
+    conv: Conventions,
 ) -> None:
+    from xformtree.rotation.stream import convert_fields
+
     rep = REPRESENTATIONS[src]
-    row = _parse_values(ctx, tokens, rep.width, f"{src} VALUES", rep.columns(conv))
-    res = convert_rotations(row[None, :], src, dst, conv)
+    row, fields = _parse_values(ctx, tokens, rep.width, f"{src} VALUES", rep.columns(conv))
+    try:
+        res = convert_fields(row, fields, src, dst, conv)
+    except XformtreeError as e:
+        raise _with_hint(e) from None
     if res.orthonormalized[0]:
         warn(f"input matrix {_ORTHO_TEXT}")
+    if res.normalized[0]:
+        warn(f"input {_norm_text(float(res.norms[0]))}")
     if dst == "euler" and res.gimbal[0]:
         warn(_gimbal_text(conv))
-    _write(out.document(res.values[0]))
+    write(out.document(res.values[0]))
 
 
 def _flag_warning(flags: np.ndarray, line_of: Any, text: str) -> None:
@@ -216,10 +208,11 @@ def _flag_warning(flags: np.ndarray, line_of: Any, text: str) -> None:
 
 
 def _convert_stream(
-    src: str, dst: str, out: _Output, conv: Conventions, stream: StreamFlags
+    src: str, dst: str, out: RotationOutput, conv: Conventions, stream: StreamFlags
 ) -> None:
     from xformtree.io.columns import open_columns
     from xformtree.rotation.continuity import Continuity
+    from xformtree.rotation.stream import convert_stream
 
     rep = REPRESENTATIONS[src]
     _reading_hint()
@@ -227,26 +220,27 @@ def _convert_stream(
         _stdin_source(), rep.width, name=_STDIN, labels=rep.columns(conv), **stream.columns_kwargs()
     )
     out.layout = layout
-    smooth = None
-    if stream.continuous:
-        smooth = Continuity(dst, conv.target_seq, degrees=conv.degrees)
-    _write(out.header())
-    for chunk in chunks:
-        values = layout.pick(chunk.values)
-        try:
-            res = convert_rotations(values, src, dst, conv)
-        except XformtreeError as e:
-            if e.index is None:
-                raise
-            if e.index > 0:  # every good row before the bad one goes out first
-                good = convert_rotations(values[: e.index], src, dst, conv).values
-                _write(out.rows(smooth(good) if smooth else good, chunk.values[: e.index]))
-            raise XformtreeError(e.message, file=_STDIN, line=chunk.line_of(e.index)) from None
-        _write(out.rows(smooth(res.values) if smooth else res.values, chunk.values))
-        if src == "matrix":
-            _flag_warning(res.orthonormalized, chunk.line_of, f"matrix {_ORTHO_TEXT}")
-        if dst == "euler":
-            _flag_warning(res.gimbal, chunk.line_of, _gimbal_text(conv))
+    smooth = Continuity(dst, conv.target_seq, degrees=conv.degrees) if stream.continuous else None
+    write(out.header())
+    normalized_said = False
+    try:
+        for res, chunk in convert_stream(
+            None, src, dst, conv, name=_STDIN, chunks=chunks, pick=layout.pick
+        ):
+            write(out.rows(smooth(res.values) if smooth else res.values, chunk.values))
+            if src == "matrix":
+                _flag_warning(res.orthonormalized, chunk.line_of, f"matrix {_ORTHO_TEXT}")
+            if not normalized_said and res.normalized.any():
+                i = int(np.argmax(res.normalized))
+                warn(
+                    f"{_STDIN}:{chunk.line_of(i)}: {_norm_text(float(res.norms[i]))}; "
+                    "said once for this input"
+                )
+                normalized_said = True
+            if dst == "euler":
+                _flag_warning(res.gimbal, chunk.line_of, _gimbal_text(conv))
+    except XformtreeError as e:
+        raise _with_hint(e) from None
 
 
 @click.group(
@@ -268,6 +262,13 @@ def rot() -> None:
     axes in sequence order), quat w x y z (x y z w with --xyzw), matrix 9 values row
     by row, axis-angle ax ay az angle, rotvec x y z. Degrees unless --radians; active
     rotations unless --passive; output quaternions have w >= 0 unless --no-canonical.
+
+    Input is judged at the precision it is written with: a matrix (or quaternion) whose
+    values have n decimals must be orthonormal (of unit length) within
+    max(1e-6, 3·10^-n), so this tool's own 6-decimal text reads back. Beyond that a
+    quaternion is normalized with a warning (once per stream; --strict: an error) and a
+    matrix is an error (--orthonormalize: its nearest rotation). Results that are not
+    finite are errors.
     """
 
 
@@ -278,8 +279,8 @@ _REPR_CHOICE = click.Choice(list(REPRESENTATIONS), case_sensitive=False)
 @click.argument("src", type=_REPR_CHOICE, metavar="SRC")
 @click.argument("dst", type=_REPR_CHOICE, metavar="DST")
 @click.argument("values", nargs=-1)
-@stream_options
 @format_option
+@stream_options
 @precision_option
 @rotation_options()
 @debug_option
@@ -289,10 +290,10 @@ def convert(
     src: str,
     dst: str,
     values: tuple[str, ...],
-    stream: StreamFlags,
     fmt: str,
     precision: int,
     conv: Conventions,
+    stream: StreamFlags,
 ) -> None:
     """Convert rotations from SRC to DST (VALUES, or rows from stdin when none).
 
@@ -302,8 +303,8 @@ def convert(
     printf '10 20 30\\n40 50 60\\n' | xft rot euler quat --format csv
     """
     src, dst = src.lower(), dst.lower()
-    out = _Output(src, dst, fmt, precision, conv)
     check_stream_flags(ctx, stream, bool(values), dst)
+    out = RotationOutput(src, dst, fmt, precision, conv)
     if values:
         _convert_one(ctx, src, dst, values, out, conv)
     else:
@@ -313,11 +314,16 @@ def convert(
 # --- slerp -------------------------------------------------------------------------------
 
 
-def _parse_t(ctx: click.Context, param: click.Parameter, value: str | None) -> np.ndarray | None:
-    if value is None:
+def _parse_t(
+    ctx: click.Context, param: click.Parameter, value: tuple[str, ...]
+) -> np.ndarray | None:
+    """Every --t (repeatable, each comma-separated) -> one array of parameters in [0, 1]."""
+    if not value:
         return None
     try:
-        t = np.array([parse_number(f.strip()) for f in value.split(",")], dtype=np.float64)
+        t = np.array(
+            [parse_number(f.strip()) for v in value for f in v.split(",")], dtype=np.float64
+        )
     except ValueError as e:
         raise click.BadParameter(f"{e} (expected comma-separated numbers)") from None
     bad = ~((t >= 0.0) & (t <= 1.0))
@@ -340,9 +346,11 @@ def _parse_t(ctx: click.Context, param: click.Parameter, value: str | None) -> n
 @click.option(
     "--t",
     "t_values",
+    multiple=True,
     callback=_parse_t,
     metavar="T,T,…",
-    help="Explicit parameters in [0, 1], comma-separated (instead of --steps).",
+    help="Explicit parameters in [0, 1], comma-separated; repeat --t to add more "
+    "(instead of --steps).",
 )
 @format_option
 @precision_option
@@ -366,42 +374,30 @@ def slerp_command(
     xft rot slerp 1 0 0 0  0 0 0 1 --steps 4
     xft rot slerp 1 0 0 0  0 0 0 1 --t 0,0.25,1 --format csv
     """
-    from xformtree.rotation.quaternion import (
-        check_quat,
-        quat_canonical,
-        quat_wxyz_from_xyzw,
-        quat_xyzw_from_wxyz,
-    )
-    from xformtree.rotation.slerp import slerp
+    from xformtree.rotation.slerp import slerp_path
 
     if steps is not None and t_values is not None:
         raise click.UsageError("give --steps or --t, not both", ctx=ctx)
     t = t_values if t_values is not None else np.linspace(0.0, 1.0, (steps or 10) + 1)
     order = ["x", "y", "z", "w"] if conv.xyzw else ["w", "x", "y", "z"]
-    q = _parse_values(ctx, quats, 8, "Q1 Q2", [f"{n}1" for n in order] + [f"{n}2" for n in order])
-    q1, q2 = q[:4], q[4:]
-    if conv.xyzw:
-        q1, q2 = quat_wxyz_from_xyzw(q1), quat_wxyz_from_xyzw(q2)
-    q1, q2 = check_quat(q1, "Q1"), check_quat(q2, "Q2")
-    path = slerp(q1[None, :], q2[None, :], t)
-    if conv.canonical:
-        path = quat_canonical(path)
-    if conv.xyzw:
-        path = quat_xyzw_from_wxyz(path)
-    if fmt == "json":
-        key = "quat_xyzw" if conv.xyzw else "quat_wxyz"
-        convention = {
-            "quaternion": "xyzw" if conv.xyzw else "wxyz",
-            "canonical": conv.canonical,
-            "interpolation": "slerp, shortest arc",
-        }
-        _write(_format.json_document({"t": t, key: path, "convention": convention}))
-        return
-    rows = np.column_stack([t, path])
-    if fmt == "csv":
-        _write(_format.csv_header(["t", *order]) + _format.csv_rows(rows))
-    else:
-        _write(_format.text_rows(rows, precision))
+    columns = [f"{n}1" for n in order] + [f"{n}2" for n in order]
+    q, fields = _parse_values(ctx, quats, 8, "Q1 Q2", columns)
+    path = slerp_path(q[:4], q[4:], t, xyzw=conv.xyzw, canonical=conv.canonical)
+    for label, k in (("Q1", 0), ("Q2", 4)):
+        norm = _off_unit(q[k : k + 4], fields[k : k + 4], conv)
+        if norm is not None:
+            warn(f"{label}: {_norm_text(norm).replace(' (--strict makes this an error)', '')}")
+    write(render_slerp(t, path, fmt, precision, conv))
+
+
+def _off_unit(q: np.ndarray, fields: Sequence[str], conv: Conventions) -> float | None:
+    """|q| when it is off unit length beyond the tolerance of its decimals, else None."""
+    from xformtree.rotation.registry import input_deviation
+    from xformtree.rotation.stream import fields_tolerance
+
+    if input_deviation(q[None, :], "quat", conv)[0] > fields_tolerance(fields):
+        return float(np.linalg.norm(q))
+    return None
 
 
 # --- explain -----------------------------------------------------------------------------
@@ -430,28 +426,32 @@ def explain_command(
     VALUES as for ``xft rot SRC DST``, or one row from stdin when none are given.
     """
     from xformtree.rotation.dialects import explain_rotation
+    from xformtree.rotation.stream import fields_tolerance
 
     from ..render.explain import format_explain
 
     src = src.lower()
     rep = REPRESENTATIONS[src]
     if values:
-        row = _parse_values(ctx, values, rep.width, f"{src} VALUES", rep.columns(conv))
+        row, fields = _parse_values(ctx, values, rep.width, f"{src} VALUES", rep.columns(conv))
+        tol = fields_tolerance(fields)
     else:
-        row = _read_one_row(rep.width, rep.columns(conv))
-    report = explain_rotation(row, src, conv)
+        row, tol = _read_one_row(rep.width, rep.columns(conv))
+    report = explain_rotation(row, src, conv, tol=tol)
     for message in report["warnings"]:
         warn(message)
-    _write(format_explain(report, fmt, precision))
+    write(format_explain(report, fmt, precision))
 
 
-def _read_one_row(width: int, columns: Sequence[str]) -> np.ndarray:
+def _read_one_row(width: int, columns: Sequence[str]) -> tuple[np.ndarray, float]:
+    from xformtree.rotation.matrix import input_tolerance
+
     _reading_hint()
-    rows = [c.values for c in iter_row_chunks(_stdin_source(), width, name=_STDIN, columns=columns)]
-    values = np.concatenate(rows) if rows else np.empty((0, width))
-    if len(values) != 1:
-        raise XformtreeError(f"explain takes one rotation, got {len(values)} rows", file=_STDIN)
-    return values[0]
+    chunks = list(iter_row_chunks(_stdin_source(), width, name=_STDIN, columns=columns))
+    n = sum(len(c) for c in chunks)
+    if n != 1:
+        raise XformtreeError(f"explain takes one rotation, got {n} rows", file=_STDIN)
+    return chunks[0].values[0], float(input_tolerance(chunks[0].decimals([0])[0]))
 
 
 from .rot_spline import spline_command  # noqa: E402  (it uses this module's stdin helpers)

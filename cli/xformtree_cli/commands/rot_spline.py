@@ -9,7 +9,7 @@ from xformtree.errors import XformtreeError
 from xformtree.io.textrows import iter_row_chunks, parse_number
 from xformtree.rotation.registry import Conventions
 
-from ..options import debug_option, format_option, precision_option, rotation_options
+from ..options import Command, debug_option, format_option, precision_option, rotation_options
 from ..render import format as _format
 
 __all__ = ["spline_command"]
@@ -29,7 +29,7 @@ def _numbers(ctx: click.Context, param: click.Parameter, value: str | None) -> n
     return t
 
 
-@click.command("spline")
+@click.command("spline", cls=Command)
 @click.option(
     "--times",
     required=True,
@@ -70,7 +70,8 @@ def spline_command(
     )
     from xformtree.rotation.squad import SquadKeys
 
-    from .rot import _stdin_source, _write
+    from ..render.output import write
+    from .rot import _stdin_source
 
     xyzw, canonical = conv.xyzw, conv.canonical
     order = ["x", "y", "z", "w"] if xyzw else ["w", "x", "y", "z"]
@@ -101,10 +102,10 @@ def spline_command(
             "canonical": canonical,
             "interpolation": "squad, key signs made continuous",
         }
-        _write(_format.json_document({"t": at, key: path, "convention": convention}))
+        write(_format.json_document({"t": at, key: path, "convention": convention}))
         return
     rows = np.column_stack([at, path])
     if fmt == "csv":
-        _write(_format.csv_header(["t", *order]) + _format.csv_rows(rows))
+        write(_format.csv_header(["t", *order]) + _format.csv_rows(rows))
     else:
-        _write(_format.text_rows(rows, precision))
+        write(_format.text_rows(rows, precision))

@@ -4,17 +4,13 @@
 from __future__ import annotations
 
 import functools
-import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
 import click
-import numpy as np
 
-from ..render import format as _format
-
-__all__ = ["StreamFlags", "check_stream_flags", "kept_json_rows", "stream_options"]
+__all__ = ["StreamFlags", "check_stream_flags", "stream_options"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -83,17 +79,3 @@ def check_stream_flags(ctx: click.Context, stream: StreamFlags, has_values: bool
         )
     if stream.continuous and dst not in ("euler", "quat"):
         raise click.UsageError("--continuous applies to euler and quat output", ctx=ctx)
-
-
-def kept_json_rows(
-    values: np.ndarray, raw: np.ndarray, layout: Any, key: str, shape: tuple[int, ...], extra: dict
-) -> str:
-    """JSON Lines: ``{key: value, "kept": {name: number, …}, **extra}`` per row, one
-    ``%``-template filled for the whole block."""
-    kept = list(layout.kept)
-    names = ", ".join(f"{json.dumps(layout.name(i))}: %r" for i in kept)
-    tail = json.dumps(extra)[1:-1].replace("%", "%%")
-    template = (
-        f'{{{json.dumps(key)}: {_format._nested_template(shape)}, "kept": {{{names}}}, {tail}}}\n'
-    )
-    return _format._repeat(np.hstack([values, raw[:, kept]]), template)

@@ -18,8 +18,9 @@ import numpy as np
 from xformtree.errors import XformtreeError
 from xformtree.io.textrows import iter_row_chunks, parse_number
 
-from ..options import debug_option, format_option, precision_option
+from ..options import Command, debug_option, format_option, precision_option
 from ..render import format as _format
+from ..render.output import write
 
 __all__ = ["vec"]
 
@@ -101,12 +102,6 @@ def _numbers(ctx: click.Context, tokens: Sequence[str]) -> list[float]:
     return out
 
 
-def _write(text: str) -> None:
-    if text:
-        sys.stdout.write(text)
-        sys.stdout.flush()
-
-
 class _Printer:
     def __init__(self, op: _Op, fmt: str, precision: int, convention: dict[str, Any]) -> None:
         self.op, self.fmt, self.precision, self.convention = op, fmt, precision, convention
@@ -151,11 +146,11 @@ def _run(
             raise click.UsageError(
                 f"{name} takes {width} numbers ({' '.join(op.inputs)}), got {len(nums)}", ctx=ctx
             )
-        _write(printer.document(op.run(np.asarray([nums], dtype=np.float64))))
+        write(printer.document(op.run(np.asarray([nums], dtype=np.float64))))
         return
     if sys.stdin is None:
         raise XformtreeError("stdin is closed: give the values as arguments", file=_STDIN)
-    _write(printer.header())
+    write(printer.header())
     for chunk in iter_row_chunks(sys.stdin.buffer, width, name=_STDIN, columns=op.inputs):
         try:
             out = op.run(chunk.values)
@@ -163,9 +158,9 @@ def _run(
             if e.index is None:
                 raise
             if e.index > 0:
-                _write(printer.rows(op.run(chunk.values[: e.index])))
+                write(printer.rows(op.run(chunk.values[: e.index])))
             raise XformtreeError(e.message, file=_STDIN, line=chunk.line_of(e.index)) from None
-        _write(printer.rows(out))
+        write(printer.rows(out))
 
 
 @click.group(context_settings={"max_content_width": 100}, no_args_is_help=True)
@@ -195,7 +190,7 @@ def _sub(name: str, args_help: str, summary: str, radians: bool = False) -> Call
             )(cmd)
         cmd = debug_option(cmd)
         cmd = click.pass_context(cmd)
-        return vec.command(name, context_settings=_VALUE_SETTINGS)(cmd)
+        return vec.command(name, cls=Command, context_settings=_VALUE_SETTINGS)(cmd)
 
     return decorate
 
@@ -229,7 +224,7 @@ _simple("norm", _ONE, "The length |A|.")
 _simple("normalize", _ONE, "A / |A| (a zero vector is an error).")
 
 
-@vec.command("cosines", context_settings=_VALUE_SETTINGS)
+@vec.command("cosines", cls=Command, context_settings=_VALUE_SETTINGS)
 @click.argument("values", nargs=-1)
 @click.option(
     "--frame",
@@ -262,7 +257,7 @@ def cosines(
     _run(ctx, "cosines", values, fmt, precision, radians=radians, frame=frame, m4=None, points=True)
 
 
-@vec.command("apply", context_settings=_VALUE_SETTINGS)
+@vec.command("apply", cls=Command, context_settings=_VALUE_SETTINGS)
 @click.argument("values", nargs=-1, metavar="M4 [VALUES]...")
 @click.option(
     "--points/--directions",

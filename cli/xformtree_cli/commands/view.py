@@ -5,12 +5,12 @@ from __future__ import annotations
 import click
 
 from ..errors import warn
-from ..options import debug_option, load_scene, scene_argument
+from ..options import Command, debug_option, load_scene, scene_argument
 
 __all__ = ["view"]
 
 
-@click.command("view", context_settings={"max_content_width": 100})
+@click.command("view", cls=Command, context_settings={"max_content_width": 100})
 @scene_argument
 @click.option(
     "-o",
