@@ -324,7 +324,7 @@ def test_instances_share_a_mesh_file(tmp_path):
         f"{f.path.lstrip('/')}.stl" for f in frames
     }
     for f in frames:
-        src = trimesh.load(f.mesh, force="mesh", process=False)
+        src = trimesh.load(f.mesh.file, force="mesh", process=False)
         want = moved(scene.world_of(f.path), np.asarray(src.vertices)[np.asarray(src.faces)])
         assert_same_tris(read_tris(out / f"{f.path.lstrip('/')}.stl"), want, f.path)
 
@@ -377,7 +377,7 @@ def test_spec_example_apply_merge_glb(tmp_path, monkeypatch):
     want = []
     for f in scene.frames:
         if f.mesh is not None:
-            src = trimesh.load(f.mesh, force="mesh", process=False)
+            src = trimesh.load(f.mesh.file, force="mesh", process=False)
             want.append(moved(scene.world_of(f.path), np.asarray(src.vertices)[src.faces]))
     assert_same_tris(read_tris(glb), np.concatenate(want))
 

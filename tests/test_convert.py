@@ -180,7 +180,7 @@ def test_meshes_are_usd_meshes_with_the_files_points(samples, tmp_path):
         assert with_mesh
         for f in with_mesh:
             mesh = UsdGeom.Mesh(mesh_prim(stage, f.path))
-            ref = trimesh.load(f.mesh, force="mesh", process=False)
+            ref = trimesh.load(f.mesh.file, force="mesh", process=False)
             points = np.array(mesh.GetPointsAttr().Get())
             assert points.shape == ref.vertices.shape, f.path
             np.testing.assert_allclose(points, ref.vertices, atol=1e-6, err_msg=f.path)
@@ -485,7 +485,7 @@ def test_yaml_to_yaml_ops_form_keeps_world_matrices(samples, tmp_path):
             assert f.path == g.path
             assert (f.mesh is None) == (g.mesh is None)
             if f.mesh is not None:
-                assert os.path.samefile(f.mesh, g.mesh), f.path
+                assert os.path.samefile(f.mesh.file, g.mesh.file), f.path
 
 
 # --------------------------------------------------------------------------------------------

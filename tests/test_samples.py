@@ -97,7 +97,7 @@ def test_every_sample_frame_mesh_exists(name):
     scene = load(name)
     for frame in scene.frames:
         if frame.mesh is not None:
-            assert (SAMPLES / frame.mesh).is_file() or Path(frame.mesh).is_file(), frame.path
+            assert Path(frame.mesh.file).is_file(), frame.path
 
 
 # --- robot_arm ----------------------------------------------------------------------------
@@ -269,8 +269,8 @@ def test_car_paths_instance_the_prototype():
     frames = {f.path: f for f in scene.frames}
     for wheel in WHEELS:
         assert frames[f"/car/{wheel}"].instance_of == "wheel"
-        assert Path(frames[f"/car/{wheel}"].mesh).name == "wheel.ply"
-        assert Path(frames[f"/car/{wheel}/hub"].mesh).name == "hub.stl"
+        assert Path(frames[f"/car/{wheel}"].mesh.file).name == "wheel.ply"
+        assert Path(frames[f"/car/{wheel}/hub"].mesh.file).name == "hub.stl"
 
 
 def test_car_wheels_at_their_four_places():

@@ -447,8 +447,8 @@ def test_instancing_and_scope(tmp_path):
     scope = scene.frames[scene.index("/car/fr/parts")]
     assert (scope.xformable, scope.prim_type, scope.ops) == (False, "Scope", [])
     np.testing.assert_array_equal(scene.local_of("/car/fr/parts"), np.eye(4))
-    meshes = [f.mesh for f in scene.frames if f.mesh]
-    assert meshes == ["usd:/car/fl/parts/hub/tire", "usd:/car/fr/parts/hub/tire"]
+    meshes = [f.mesh.label for f in scene.frames if f.mesh]
+    assert meshes == ["prim /car/fl/parts/hub/tire", "prim /car/fr/parts/hub/tire"]
     assert scene.frames[scene.index("/car/fl")].instance_of
     # by hand: AddTranslateOp appended to the referenced xformOpOrder, so the wheel's local
     # is Rx(90)·T(1,2,0) and hub = T(0,0,1)·Rx(90)·T(1,2,0)·T(0,0.2,0); Rx(90) maps
@@ -636,7 +636,7 @@ def test_cli_world_json(sample_usdc, fmt):
 def test_cli_tree_and_explain(sample_usdc):
     tree = xft("tree", str(sample_usdc))
     assert tree.returncode == 0, tree.stderr
-    assert "handle" in tree.stdout and "mesh usd:/rig/door/hardware/handle/grip" in tree.stdout
+    assert "handle" in tree.stdout and "mesh prim /rig/door/hardware/handle/grip" in tree.stdout
     res = xft("explain", str(SAMPLE), "/rig/door/hardware/handle", "--time", "6")
     assert res.returncode == 0, res.stderr
     ops = [line.strip() for line in res.stdout.splitlines() if line.strip().startswith("op ")]

@@ -1235,7 +1235,7 @@ def test_missing_mesh_is_a_finding_not_an_error(tmp_path):
     assert got == [("missing-mesh", "/c", 2, 13), ("missing-mesh", "/b", 5, 21)]
     gone = tmp_path / "meshes" / "gone.obj"
     assert scene.findings[0].message == f"mesh file not found: meshes/gone.obj (looked for {gone})"
-    assert [f.mesh for f in scene.frames] == [
+    assert [f.mesh.file for f in scene.frames] == [
         str(tmp_path / "meshes" / "there.obj"),
         str(tmp_path / "meshes" / "missing.obj"),
         str(gone),

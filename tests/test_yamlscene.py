@@ -98,7 +98,7 @@ def test_spec_example_tree(spec_scene):
     assert [f.instance_of for f in spec_scene] == [None, "wheel", None, None]
     assert spec_scene.up_axis == "Y" and spec_scene.meters_per_unit == 1.0
     assert spec_scene.source == str(DATA / "spec_example.yaml")
-    meshes = [f.mesh for f in spec_scene]
+    meshes = [f.mesh and f.mesh.file for f in spec_scene]
     assert meshes == [str(DATA / "meshes/body.obj"), str(DATA / "meshes/wheel.obj"), None, None]
 
 
@@ -188,7 +188,7 @@ def test_four_instanced_wheels_at_their_four_places():
         close(scene.world_of(f"/car/{name}/hub"), affine(rot, hub), tol=1e-14)
         frame = scene.frames[scene.index(f"/car/{name}")]
         assert frame.instance_of == "wheel"
-        assert frame.mesh == str(DATA / "meshes/body.obj")
+        assert frame.mesh.file == str(DATA / "meshes/body.obj")
         assert scene.frames[scene.index(f"/car/{name}/hub")].instance_of is None
     assert scene.findings == []
     # one prototype, four subtrees: the hub's source is the prototype's entry each time
@@ -229,7 +229,7 @@ def test_prototypes_within_prototypes():
     ]
     close(scene.world(), np.stack(expected), tol=1e-15)
     bolt_mesh = str(DATA / "meshes/bolt.obj")
-    assert [f.mesh for f in scene][3:5] == [bolt_mesh, bolt_mesh]
+    assert [f.mesh.file for f in scene.frames[3:5]] == [bolt_mesh, bolt_mesh]
     # meshes/bolt.obj is missing: one finding, at the prototype's mesh, first use named
     [f] = scene.findings
     assert (f.code, f.frame, f.line, f.col) == ("missing-mesh", "/car/wl/hub/bolt_a", 4, 11)
@@ -509,7 +509,7 @@ def test_document_defaults_and_settings(tmp_path):
 def test_scene_from_yaml_resolves_meshes_against_base_dir(tmp_path):
     doc = load_yaml("frames: [{name: a, mesh: m/a.obj}, {name: b, mesh: /abs/b.obj}]\n", "x.yaml")
     scene = scene_from_yaml(doc, tmp_path)
-    assert [f.mesh for f in scene] == [str(tmp_path / "m" / "a.obj"), "/abs/b.obj"]
+    assert [f.mesh.file for f in scene] == [str(tmp_path / "m" / "a.obj"), "/abs/b.obj"]
     assert [f.code for f in scene.findings] == ["missing-mesh", "missing-mesh"]
     assert scene.source == "x.yaml"
 

@@ -87,7 +87,7 @@ def _json(sc: Any, paths: list[str], depth: np.ndarray, local: Any, world: Any, 
             "parent": paths[f.parent] if f.parent >= 0 else None,
             "depth": int(depth[i]),
             "form": f.form,
-            "mesh": f.mesh,
+            "mesh": f.mesh.label if f.mesh else None,
             "instance_of": f.instance_of,
             "keyframed": f.track is not None,
             "local": loc[i],
@@ -111,7 +111,7 @@ def _csv(sc: Any, paths: list[str], depth: np.ndarray, local: Any, world: Any) -
             f.path,
             paths[f.parent] if f.parent >= 0 else "",
             int(d),
-            f.mesh or "",
+            f.mesh.label if f.mesh else "",
             f.instance_of or "",
         ]
         for f, d in zip(sc.frames, depth.tolist(), strict=True)
@@ -216,6 +216,6 @@ def _notes(sc: Any, dec: Any) -> np.ndarray:
         if f.track is not None:
             parts.append("keyframed")
         if f.mesh:
-            parts.append(f"mesh {f.mesh}")
+            parts.append(f"mesh {f.mesh.label}")
         notes[i] = "; ".join(parts)
     return notes

@@ -105,4 +105,7 @@ def load(path: str | os.PathLike[str], **options: Any) -> Scene:
         raise XformtreeError(
             f"{', '.join(extra)}: not an option of {reader.format} scenes", file=os.fspath(path)
         )
-    return reader.loader()(path, **given)
+    scene = reader.loader()(path, **given)
+    if not scene.format:
+        scene.format = reader.format
+    return scene

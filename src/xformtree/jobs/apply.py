@@ -10,10 +10,10 @@ USD stages at USD's default time). Baking is :func:`xformtree.mesh.bake.bake`: v
 normals by the inverse transpose of its linear part (renormalized), the winding of every
 face reversed when det < 0, so outward normals stay outward under a mirror.
 
-Where the meshes come from: a YAML frame's ``mesh`` file (read with
-:func:`xformtree.mesh.formats.read_mesh_file`, in the file's root space, once per file however
-many frames use it), or a USD stage's UsdGeom.Mesh prim (its frame's ``mesh`` is
-``usd:<prim path>``; points at ``time`` when they are time-sampled).
+Where the meshes come from: each frame's mesh source (``Frame.mesh``, see
+:mod:`xformtree.scene.sources`), in the frame's local space at ``time``, each source read
+once however many frames use it: a YAML frame's mesh file, a USD stage's UsdGeom.Mesh prim,
+or whatever another reader provides.
 
 Output layouts
 - folder (default): OUT is a folder; one file per frame with a mesh, at
@@ -29,9 +29,9 @@ Output layouts
   composes the same matrices (``UsdGeom.XformCache`` gives W, or W_F⁻¹·W).
 - Mesh names: the frame path (a file with several meshes adds each one's own name below
   it). In merged and hierarchy USD files a gprim is kept a leaf, as USD recommends (and as
-  ``convert`` writes): a YAML frame with one mesh and no children *is* the Mesh prim,
+  ``convert`` writes): a frame with one mesh and no children *is* the Mesh prim,
   otherwise its meshes are child prims (``mesh``, or their own names, made unique among the
-  frame's children); a USD scene's Mesh prims keep their own paths.
+  frame's children), so a USD scene's Mesh prims keep their own paths.
 
 Rules (SPEC.md, "Errors"): apply needs geometry, so a missing mesh file, or a scene without
 any mesh, is an XformtreeError; OUT and the files beside it (a ``.gltf``'s ``.bin``, an
@@ -211,17 +211,12 @@ def _file_id(path: str | os.PathLike[str]) -> tuple[int, int] | None:
     return (st.st_dev, st.st_ino)
 
 
-def _input_files(scene: Scene, mesh_files: Sequence[str]) -> dict[tuple[int, int], str]:
-    """(device, inode) -> name of every file the scene was read from: the scene file, a
-    USD stage's layers, the mesh files and the side files beside them (.mtl, .bin)."""
-    names: list[str] = []
-    if scene.source:
-        names.append(scene.source)
-    stage = getattr(scene, "stage", None)
-    if stage is not None:
-        names += [layer.realPath for layer in stage.GetUsedLayers() if layer.realPath]
-    for m in mesh_files:
-        names.append(m)
+def _input_files(scene: Scene) -> dict[tuple[int, int], str]:
+    """(device, inode) -> name of every file the scene was read from
+    (``Scene.input_files()``: the scene file, its mesh files, USD layers…) and the side
+    files beside its mesh files (.mtl, .bin)."""
+    names = scene.input_files()
+    for m in list(names[1:]):
         stem = Path(m).with_suffix("")
         names += [f"{stem}.mtl", f"{stem}.bin"]
     ids: dict[tuple[int, int], str] = {}
@@ -252,75 +247,34 @@ def _frame_error(scene: Scene, frame: Frame, message: str) -> XformtreeError:
     return XformtreeError(message, file=scene.source, prim=frame.path)
 
 
-class _MeshSource:
-    """Reads each frame's meshes (in the frame's local space), each mesh file once."""
+class _Meshes:
+    """Reads each frame's meshes (in the frame's local space) through its mesh source,
+    each source once."""
 
     def __init__(self, scene: Scene, time: float | None) -> None:
         self.scene = scene
         self.time = time
-        self.files: dict[str, list[Mesh]] = {}
-        self.stage = getattr(scene, "stage", None)
-        self.prefix: str | None = None
-        if self.stage is not None:
-            from ..io.usd.read import MESH_PREFIX
-
-            self.prefix = MESH_PREFIX
-
-    def is_prim(self, frame: Frame) -> bool:
-        return self.prefix is not None and (frame.mesh or "").startswith(self.prefix)
+        self.loaded: dict[int, list[Mesh]] = {}
 
     def native_format(self, frame: Frame) -> str:
-        """The format a mesh is written in without ``to``."""
-        src = self.scene.source if self.is_prim(frame) else frame.mesh
+        """The format a mesh is written in without ``to``: its file's, else the scene
+        file's (``.usdz``, which cannot be written, and others as usdc)."""
+        assert frame.mesh is not None
+        src = frame.mesh.file or self.scene.source
         ext = Path(src or "").suffix.lower().lstrip(".")
         return ext if ext in WRITABLE_FORMATS else "usdc"
 
     def meshes(self, frame: Frame) -> list[Mesh]:
-        assert frame.mesh is not None
-        if self.is_prim(frame):
-            return self._prim_meshes(frame)
-        got = self.files.get(frame.mesh)
+        src = frame.mesh
+        assert src is not None
+        got = self.loaded.get(id(src))
         if got is None:
-            from ..mesh.formats import read_mesh_file
-
-            if not os.path.exists(frame.mesh):
+            if not src.exists():
                 raise _frame_error(
-                    self.scene, frame, f"mesh file not found: {frame.mesh} (apply needs it)"
+                    self.scene, frame, f"mesh not found: {src.label} (apply needs it)"
                 )
-            got = self.files[frame.mesh] = read_mesh_file(frame.mesh).meshes
+            got = self.loaded[id(src)] = src.load(self.time)
         return got
-
-    def _prim_meshes(self, frame: Frame) -> list[Mesh]:
-        from pxr import UsdGeom
-
-        from ..mesh.formats import usd_mesh_from_prim
-
-        prim_path = (frame.mesh or "")[len(self.prefix or "") :]
-        prim = self.stage.GetPrimAtPath(prim_path)
-        source = Path(self.scene.source or "")
-        geom = UsdGeom.Mesh(prim)
-        mesh = usd_mesh_from_prim(geom, source)
-        if mesh is None:
-            warnings.warn(
-                f"{source}: {prim_path}: the mesh has no points: nothing to write",
-                XformtreeWarning,
-                stacklevel=2,
-            )
-            return []
-        if self.time is not None:
-            attr = geom.GetPointsAttr()
-            if attr.GetNumTimeSamples() > 0:
-                points = np.asarray(attr.Get(float(self.time)), dtype=np.float64).reshape(-1, 3)
-                if points.shape[0] != mesh.n_vertices:
-                    raise XformtreeError(
-                        f"the mesh has {points.shape[0]} points at time {self.time:g} but "
-                        f"{mesh.n_vertices} in its topology (changing topology is not "
-                        "supported)",
-                        file=str(source),
-                        prim=prim_path,
-                    )
-                mesh = mesh.replace(vertices=points)
-        return [mesh]
 
 
 # --------------------------------------------------------------------------------------------
@@ -350,12 +304,12 @@ def _folder_names(path: str, meshes: Sequence[Mesh]) -> list[str]:
     return [f"{path}/{_free(_leaf_name(m.name), taken)}" for m in meshes]
 
 
-def _leaf_names(scene: Scene, index: int, meshes: Sequence[Mesh], is_prim: bool) -> list[str]:
+def _leaf_names(scene: Scene, index: int, meshes: Sequence[Mesh]) -> list[str]:
     """Prim paths of a frame's meshes in a merged or hierarchy USD file (gprims as leaves:
     see the module docstring)."""
     path = scene.frames[index].path
     kids = scene.children(index)
-    if is_prim or (len(meshes) == 1 and not kids):
+    if len(meshes) == 1 and not kids:
         return [path] * len(meshes)
     taken = {scene.frames[k].name for k in kids}
     if len(meshes) == 1:
@@ -462,7 +416,7 @@ def apply_scene(
             "the scene has no mesh: apply bakes meshes, so it needs geometry",
             file=scene.source,
         )
-    source = _MeshSource(scene, time)
+    source = _Meshes(scene, time)
     out_s = os.fspath(out)
     if single:
         assert fmt is not None
@@ -476,8 +430,7 @@ def apply_scene(
         for i in with_mesh:
             f_fmt = fmt or source.native_format(frames[i])
             plan.append((folder / f"{frames[i].path.lstrip('/')}.{f_fmt}", f_fmt))
-    mesh_files = sorted({f.mesh for f in frames if f.mesh is not None and not source.is_prim(f)})
-    _refuse_inputs(plan, _input_files(scene, mesh_files))
+    _refuse_inputs(plan, _input_files(scene))
     for p, _ in plan:
         if p.is_dir():
             raise XformtreeError("this output is a folder: expected a file name", file=str(p))
@@ -546,7 +499,7 @@ def _asset(scene: Scene, meshes: list[Mesh]) -> Any:
 
 def _write_folder(
     scene: Scene,
-    source: _MeshSource,
+    source: _Meshes,
     with_mesh: Sequence[int],
     mats: Array,
     plan: Sequence[tuple[Path, str]],
@@ -582,7 +535,7 @@ def _write_folder(
 
 def _write_merged(
     scene: Scene,
-    source: _MeshSource,
+    source: _Meshes,
     with_mesh: Sequence[int],
     mats: Array,
     target: Path,
@@ -600,9 +553,7 @@ def _write_merged(
         if not meshes:
             continue
         baked = _bake(scene, f, meshes, mats[i])
-        names = (
-            _leaf_names(scene, i, baked, source.is_prim(f)) if usd else _folder_names(f.path, baked)
-        )
+        names = _leaf_names(scene, i, baked) if usd else _folder_names(f.path, baked)
         everything += [m.replace(name=n) for m, n in zip(baked, names, strict=True)]
     if not everything:
         raise XformtreeError(
@@ -634,7 +585,7 @@ def _hierarchy_locals(
 
 def _write_hierarchy(
     scene: Scene,
-    source: _MeshSource,
+    source: _Meshes,
     with_mesh: Sequence[int],
     target: Path,
     fmt: str,
@@ -646,7 +597,7 @@ def _write_hierarchy(
     frames' prims and xformOps authored on that layer, then the atomic rename."""
     from pxr import Sdf, Tf, Vt
 
-    from ..io.usd.write import gf_matrix  # the USD adapter's one transpose
+    from ..io.usd.layout import to_gf
     from ..mesh.formats import write_mesh_file
 
     local, reset = _hierarchy_locals(scene, time, frame)
@@ -654,7 +605,7 @@ def _write_hierarchy(
     meshes: list[Mesh] = []
     for i in with_mesh:
         got = source.meshes(frames[i])
-        names = _leaf_names(scene, i, got, source.is_prim(frames[i]))
+        names = _leaf_names(scene, i, got)
         meshes += [m.replace(name=n) for m, n in zip(got, names, strict=True)]
     if not meshes:
         raise XformtreeError(
@@ -680,7 +631,7 @@ def _write_hierarchy(
                     spec = _frame_spec(layer, f.path, kind)
                     if "xformOp:transform" in order:
                         attr = Sdf.AttributeSpec(spec, "xformOp:transform", matrix_t)
-                        attr.default = gf_matrix(local[i])
+                        attr.default = to_gf(local[i])
                     if order:
                         attr = Sdf.AttributeSpec(
                             spec, "xformOpOrder", tokens_t, Sdf.VariabilityUniform

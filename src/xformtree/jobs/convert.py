@@ -26,9 +26,9 @@ from typing import Any
 
 from ..errors import XformtreeError
 from ..io import atomic
-from ..io.usd.write import USD_EXTENSIONS, PrototypeInfo
+from ..io.usd.write import USD_EXTENSIONS
 from ..io.yaml.write import YAML_EXTENSIONS
-from ..scene.model import Scene, refuse_missing_meshes
+from ..scene.model import PrototypeInfo, Scene, refuse_missing_meshes
 
 __all__ = ["OUTPUT_EXTENSIONS", "ConvertResult", "convert", "output_kind"]
 
@@ -157,13 +157,13 @@ def convert(
     from .. import load
 
     ext = src.suffix.lower()
-    if kind == "usd" and ext not in YAML_EXTENSIONS:
+    scene = load(src)
+    if kind == "usd" and scene.format == "usd":
         raise XformtreeError(
             "SCENE is already USD: to change between .usda and .usdc use usdcat (it keeps "
-            "every opinion); convert writes USD from YAML, and YAML from USD",
+            "every opinion); convert writes USD from other scene formats, and YAML from USD",
             file=str(src),
         )
-    scene = load(src)
     refuse_missing_meshes(scene, "convert writes every mesh")
     result.warnings.extend(_finding_warnings(scene))
     protos: Mapping[str, PrototypeInfo] = (

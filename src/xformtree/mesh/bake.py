@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import XformtreeError
 from ..transform.affine import check_affine
-from .formats import Mesh
+from .model import Mesh
 
 __all__ = [
     "bake",

@@ -306,27 +306,6 @@ def _missing_mesh_error(scene: Scene, index: int, path: str) -> XformtreeError:
     )
 
 
-def _usd_meshes(scene: Scene, wanted: list[tuple[int, str]]) -> dict[int, _MeshData]:
-    """Meshes of UsdGeom.Mesh prims, in their own local space (one stage, opened once)."""
-    from pxr import Usd, UsdGeom
-
-    from ..mesh import formats as meshio
-
-    source = str(scene.source)
-    stage = Usd.Stage.Open(source)
-    if stage is None:
-        raise XformtreeError("cannot open the stage to read its meshes", file=source)
-    out: dict[int, _MeshData] = {}
-    for i, prim_path in wanted:
-        prim = stage.GetPrimAtPath(prim_path)
-        if not prim or not prim.IsA(UsdGeom.Mesh):
-            continue
-        mesh = meshio.usd_mesh_from_prim(UsdGeom.Mesh(prim), Path(source))
-        if mesh is not None and mesh.n_vertices:
-            out[i] = _mesh_data(mesh)
-    return out
-
-
 def _content(scene: Scene, frames: Sequence[str] | None, meshes: str) -> _Content:
     n = len(scene)
     if n == 0:
@@ -345,29 +324,18 @@ def _content(scene: Scene, frames: Sequence[str] | None, meshes: str) -> _Conten
     )
     if meshes == "none":
         return content
-    usd_prefix = "usd:"
-    files: dict[str, _MeshData | None] = {}
-    usd_wanted: list[tuple[int, str]] = []
+    loaded: dict[int, _MeshData | None] = {}
     for i in shown.tolist():
-        mesh_path = scene.frames[i].mesh
-        if mesh_path is None:
+        src = scene.frames[i].mesh
+        if src is None:
             continue
-        if mesh_path.startswith(usd_prefix):
-            usd_wanted.append((i, mesh_path[len(usd_prefix) :]))
-            continue
-        if mesh_path not in files:
-            if not os.path.isfile(mesh_path):
-                raise _missing_mesh_error(scene, i, mesh_path)
-            from ..mesh.formats import read_mesh_file
-
-            asset = read_mesh_file(mesh_path)
-            files[mesh_path] = _merge([_mesh_data(m) for m in asset.meshes])
-        data = files[mesh_path]
+        if id(src) not in loaded:
+            if not src.exists():
+                raise _missing_mesh_error(scene, i, src.label)
+            loaded[id(src)] = _merge([_mesh_data(m) for m in src.load()])
+        data = loaded[id(src)]
         if data is not None:
             content.meshes.append((i, data))
-    if usd_wanted:
-        found = _usd_meshes(scene, usd_wanted)
-        content.meshes.extend((i, found[i]) for i, _ in usd_wanted if i in found)
     return content
 
 

@@ -9,15 +9,12 @@ Warnings are legal but suspicious: a ``matrix`` op whose 3x3 part is not orthono
 inputs within ``GIMBAL_DEG`` of a gimbal lock (Tait-Bryan middle angle at ±90°, proper
 Euler at 0° or 180°), a non-unit quaternion or axis as authored.
 
-USD stages (``form == "usd"`` frames, :class:`xformtree.io.usd.read.UsdOp` ops) get the same
-op checks on the values at the checked time, and also: errors for what USD only warns about
-and composes around (a missing sublayer, reference or payload, an xformOpOrder entry with no
-attribute, any other USD warning); warnings for ``!resetXformStack!`` not first (USD ignores
-the ops before it), an ``!invert!`` op without its forward op (or a pivot translate without
-its ``!invert!`` partner), time-sampled ``transform`` ops (USD interpolates them entry by
-entry, which shears between rotating samples), ops with only time samples (they contribute
-nothing at the default time), non-unit ``orient`` quaternions (USD reads the angle from w
-alone), and a stage without upAxis or metersPerUnit.
+Every frame, whatever its reader, gets the same op checks on ``frame.ops_at(time)`` (ops
+that do not contribute skipped), plus what the frame itself reports (``frame.warnings()``:
+for USD, ``!resetXformStack!`` not first, unmatched ``!invert!`` or pivot ops, time-sampled
+``transform`` ops, ops with only time samples, non-unit ``orient`` quaternions), the
+reader's findings (USD's missing sublayers, references, payloads and op attributes are
+errors; a stage without upAxis or metersPerUnit a warning), and a missing mesh source.
 
 Angles are degrees (as in YAML). Findings carry the op's authored location when known,
 else the frame's (for USD: the stage file and the prim path).
@@ -121,25 +118,34 @@ def check_loaded(scene: Scene, time: float | None = None) -> list[CheckFinding]:
     for f in scene.findings:
         severity = "error" if f.code in ERROR_CODES else "warning"
         found.append(CheckFinding(severity, f.code, f.message, f.frame, f.file, f.line, f.col))
+    found += _missing_sources(scene)
     for frame in scene.frames:
-        usd = frame.form == "usd"
-        loc = (scene.source, None, None) if usd else _loc(frame.source)
-        ops_at = getattr(frame, "ops_at", None)
-        ops = ops_at(time) if ops_at is not None else frame.ops
-        for op in _walk(ops):
-            if not getattr(op, "contributes", True):
-                continue  # a USD entry that adds nothing (reset, missing, no value)
+        loc = _loc(frame.source) if frame.source else (scene.source, None, None)
+        for op in _walk(frame.ops_at(time)):
+            if not op.contributes:
+                continue  # an entry that adds nothing (a reset, a missing or unset value)
             where = _loc(op.source) if op.source else loc
             for severity, code, message in _check_op(op):
                 found.append(CheckFinding(severity, code, message, frame.path, *where))
-        if usd:
-            for severity, code, message in _check_usd_frame(frame):
-                found.append(CheckFinding(severity, code, message, frame.path, *loc))
+        for severity, code, message in frame.warnings():
+            found.append(CheckFinding(severity, code, message, frame.path, *loc))
         if frame.track is not None and frame.track.scale is not None:
             for severity, code, message in _check_scale(np.asarray(frame.track.scale), "keyed "):
                 found.append(CheckFinding(severity, code, message, frame.path, *loc))
     found += _check_matrices(scene, time)
     return _dedupe(found)
+
+
+def _missing_sources(scene: Scene) -> list[CheckFinding]:
+    """Mesh sources that do not exist and that no reader finding names (errors)."""
+    from .findings import missing_meshes
+
+    reported = {id(f) for f in scene.findings}
+    return [
+        CheckFinding("error", f.code, f.message, f.frame, f.file, f.line, f.col)
+        for f in missing_meshes(scene)
+        if id(f) not in reported
+    ]
 
 
 def _loc(source: tuple[str, int, int] | None) -> tuple[str | None, int | None, int | None]:
@@ -247,91 +253,6 @@ def _check_op(op: Op) -> list[tuple[str, str, str]]:
             )
         if det < 0:
             out.append(("warning", "mirror", f"{label}: det = {det:.6g} < 0 (a mirror)"))
-    return out
-
-
-#: |‖q‖ − 1| above which an authored ``orient`` counts as non-unit, by precision (half
-#: has 11 significant bits).
-_UNIT_TOL = {"half": 2e-3, "float": 1e-6, "double": 1e-9}
-
-
-def _check_usd_frame(frame: Any) -> list[tuple[str, str, str]]:
-    """USD-specific warnings about one prim's xformOpOrder (at the default time: what is
-    authored, not what one time gives)."""
-    reset, invert = "!resetXformStack!", "!invert!"
-    out: list[tuple[str, str, str]] = []
-    order = list(frame.op_order)
-    if reset in order[1:]:
-        k = max(i for i, t in enumerate(order) if t == reset)
-        out.append(
-            (
-                "warning",
-                "reset-not-first",
-                f"{reset} is entry {k + 1} of xformOpOrder, not the first: USD ignores the "
-                f"{k} entr{'y' if k == 1 else 'ies'} before it",
-            )
-        )
-    ops = [op for op in frame.ops if op.status != "reset"]
-    forward = {op.name for op in ops if not op.invert}
-    inverted = {op.name for op in ops if op.invert}
-    for op in ops:
-        if op.invert and op.name not in forward:
-            out.append(
-                (
-                    "warning",
-                    "unmatched-invert",
-                    f"{op.op_name} has no matching {op.name} in xformOpOrder: it applies the "
-                    "inverse alone, not the closing half of a pivot pair",
-                )
-            )
-        elif (
-            not op.invert
-            and op.op_type == "translate"
-            and op.name.count(":") >= 2
-            and op.name.split(":", 2)[-1].lower().endswith("pivot")
-            and op.name not in inverted
-        ):
-            out.append(
-                (
-                    "warning",
-                    "unmatched-pivot",
-                    f"{op.name} has no {invert}{op.name} partner in xformOpOrder: it acts as a "
-                    "plain translate, not as a pivot",
-                )
-            )
-        if op.status == "missing":
-            continue
-        if op.op_type == "transform" and op.time_samples > 1:
-            out.append(
-                (
-                    "warning",
-                    "time-sampled-transform",
-                    f"{op.op_name} is time-sampled ({op.time_samples} samples): USD "
-                    "interpolates matrices entry by entry, which shears and scales between "
-                    "samples that rotate (time-sample translate/rotate/scale ops instead)",
-                )
-            )
-        if op.time_samples and not op.has_default:
-            out.append(
-                (
-                    "warning",
-                    "no-default-value",
-                    f"{op.op_name} has only time samples ({op.time_samples}): at the default "
-                    "time it contributes nothing (as USD computes it); --time T evaluates it",
-                )
-            )
-        if op.op_type == "orient" and op.authored is not None:
-            norm = float(np.linalg.norm(np.asarray(op.authored, dtype=np.float64)))
-            if abs(norm - 1.0) > _UNIT_TOL.get(op.precision, 1e-9):
-                out.append(
-                    (
-                        "warning",
-                        "non-unit-quaternion",
-                        f"{op.op_name}: the authored quaternion has length {norm:.6g}: USD "
-                        "takes the angle from w alone (2·acos w) and the axis from x y z, "
-                        "which is not the rotation of the normalized quaternion",
-                    )
-                )
     return out
 
 

@@ -297,27 +297,6 @@ def _track_ops(frame: Any, time: float | None) -> tuple[list[Op], str]:
     return list(ops), note
 
 
-def _usd_ops(frame: Any, time: float | None) -> tuple[list[Op], list[str]]:
-    """A USD prim's xformOpOrder entries with their values at ``time`` (None: USD's
-    default time code), and notes on what USD does with them."""
-    ops = list(frame.ops_at(time))
-    kind = f"USD prim {frame.prim_type or '(typeless)'}"
-    if not frame.xformable:
-        return ops, [f"{kind}: not xformable, it passes its parent's transform through"]
-    notes = [
-        f"{kind}: its ops are its xformOpOrder, "
-        + ("at the default time code" if time is None else f"at time {time:g}")
-    ]
-    if frame.resets_xform_stack:
-        notes.append("!resetXformStack!: the parent's transform is not inherited (world = local)")
-    if any(getattr(op, "status", "") == "no-value" for op in ops):
-        notes.append(
-            "an op with only time samples contributes nothing at the default time (as USD "
-            "computes it); --time T evaluates it"
-        )
-    return ops, notes
-
-
 def explain_chain(scene: Scene, path: str, time: float | None = None) -> ChainExplanation:
     """The chain from the root to ``path``: each node's ops (``about`` expanded as
     T(p)·ops·T(-p)), its local matrix and the running product. Local and world matrices
@@ -336,13 +315,12 @@ def explain_chain(scene: Scene, path: str, time: float | None = None) -> ChainEx
     for j in chain:
         frame = scene.frames[j]
         notes: list[str] = []
-        ops = list(frame.ops)
         if frame.track is not None:
             ops, note = _track_ops(frame, time)
             notes.append(note)
-        elif frame.form == "usd":
-            ops, usd_notes = _usd_ops(frame, time)
-            notes += usd_notes
+        else:
+            ops = list(frame.ops_at(time))
+            notes += frame.notes(time)
         steps = _steps(ops)
         product = np.eye(4)
         for s in steps:
@@ -367,7 +345,7 @@ def explain_chain(scene: Scene, path: str, time: float | None = None) -> ChainEx
                 local=np.array(local[j]),
                 running=running.copy(),
                 scene_world=np.array(world[j]),
-                mesh=frame.mesh,
+                mesh=None if frame.mesh is None else frame.mesh.label,
                 instance_of=frame.instance_of,
                 notes=notes,
             )

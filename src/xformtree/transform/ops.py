@@ -77,6 +77,11 @@ class Op:
 
     ``value`` holds the numbers as authored (angles in degrees); ``ops`` the nested ops of an
     ``about`` op; ``source`` the (file, line, col) it was authored at, used in errors.
+
+    The interface every reader's ops share (a reader may subclass Op to say more):
+    ``label()``, ``matrix()``, ``contributes`` (False: the op is listed but adds nothing to
+    the local matrix) and ``resets`` (True: the op drops the parent's transform, the frame's
+    world matrix is its local, as USD's ``!resetXformStack!``).
     """
 
     kind: str
@@ -95,6 +100,16 @@ class Op:
         """One line for people: ``rotate_y 30°``, ``about (1, 0, 0)``, ``invert(scale 2)``."""
         text = _label(self)
         return f"invert({text})" if self.invert else text
+
+    @property
+    def contributes(self) -> bool:
+        """Whether the op is part of the local matrix (always, for a plain op)."""
+        return True
+
+    @property
+    def resets(self) -> bool:
+        """Whether the op drops the parent's transform (never, for a plain op)."""
+        return False
 
 
 # --------------------------------------------------------------------------------------------

@@ -2,7 +2,7 @@
 
 Conventions: column vectors (p' = M·p), matrices (4, 4) with the translation in
 ``M[:3, 3]``. USD's GfMatrix4d is the transpose (row vectors, translation in the last row):
-this module transposes in exactly one place, :func:`_from_gf`.
+every transpose goes through :mod:`xformtree.io.usd.layout`.
 
 What a stage becomes
 - Frames: the prims of ``Usd.PrimRange(pseudo-root, Usd.TraverseInstanceProxies())`` (the
@@ -18,9 +18,13 @@ What a stage becomes
   compose parent -1 (its world matrix is its local, as USD). Prims whose ops have time
   samples are re-evaluated at each numeric ``time`` (``Scene.local(time)``); ``time=None``
   is USD's default time code, where an op with only time samples contributes nothing.
-- Frame ops (for ``explain`` and ``check``, read on first access): :class:`UsdOp`, one per
-  ``xformOpOrder`` entry, with its full name, op type, precision and value.
-- Meshes: a UsdGeom.Mesh prim's frame has ``mesh = "usd:<prim path>"``.
+- Frame ops (for ``explain``, ``check`` and writers, read on first access):
+  :class:`~xformtree.io.usd.ops.UsdOp`, one per ``xformOpOrder`` entry, with its full name,
+  op type, precision and value; frames are :class:`~xformtree.io.usd.frames.UsdFrame`.
+- Meshes: a UsdGeom.Mesh prim's frame has a
+  :class:`~xformtree.io.usd.frames.UsdPrimMeshSource` (label ``prim <path>``).
+- Metadata: format "usd", ``time_unit`` "time codes" with the stage's
+  ``timeCodesPerSecond``; ``input_files()`` adds the stage's used layers.
 - ``up_axis``/``meters_per_unit`` as USD reports them (its fallbacks Y and 0.01 when not
   authored, with a finding); they never change a matrix.
 
@@ -36,282 +40,36 @@ from __future__ import annotations
 import contextlib
 import gc
 import os
-import re
-from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ...errors import XformtreeError
-from ...scene.model import Finding, Frame, Scene
+from ...scene.model import Finding, Frame, PrototypeInfo, Scene
 from ...transform.ops import Op, _num
+from .diagnostics import diagnostics, finding_of, layer_failure, tf_error
+from .frames import UsdFrame, UsdPrimMeshSource
+from .layout import from_gf
+from .ops import KIND, UsdOp, read_ops, usd_orient_quat, value_text
 
-__all__ = ["MESH_PREFIX", "UsdFrame", "UsdOp", "UsdScene", "load_usd_scene", "usd_orient_quat"]
+__all__ = [
+    "UsdFrame",
+    "UsdOp",
+    "UsdPrimMeshSource",
+    "UsdScene",
+    "load_usd_scene",
+    "usd_orient_quat",
+]
 
 Array = NDArray[np.float64]
-
-#: ``Frame.mesh`` of a UsdGeom.Mesh prim: this prefix and the prim path.
-MESH_PREFIX = "usd:"
-
-RESET = "!resetXformStack!"
-INVERT = "!invert!"
-
-#: USD op type -> our op kind (ops.KINDS); the value is converted to our convention.
-_KIND = {
-    "translate": "translate",
-    "scale": "scale",
-    "rotateX": "rotate_x",
-    "rotateY": "rotate_y",
-    "rotateZ": "rotate_z",
-    **{f"rotate{o.upper()}": f"rotate_{o}" for o in ("xyz", "xzy", "yxz", "yzx", "zxy", "zyx")},
-    "orient": "orient",
-    "transform": "matrix",
-}
-
-_IDENTITY = tuple(tuple(float(i == j) for j in range(4)) for i in range(4))
-
-
-def _from_gf(mats: Any) -> Array:
-    """(n, 4, 4) float64 in our layout from a sequence of GfMatrix4d (USD's row-vector
-    layout): the one transpose of the USD adapter."""
-    from pxr import Vt
-
-    arr = np.asarray(Vt.Matrix4dArray(list(mats)), dtype=np.float64)
-    if arr.size == 0:
-        return np.empty((0, 4, 4))
-    return np.ascontiguousarray(arr.reshape(-1, 4, 4).transpose(0, 2, 1))
-
-
-# --------------------------------------------------------------------------------------------
-# ops
-
-
-@dataclass(frozen=True)
-class UsdOp(Op):
-    """One ``xformOpOrder`` entry of a USD prim, as an :class:`~xformtree.transform.ops.Op`.
-
-    ``authored`` is the op's value at ``time`` as USD gives it, in our convention (angles in
-    degrees; ``orient`` (w, x, y, z) from GfQuat (real, i, j, k); ``transform`` as rows for
-    column vectors, the transpose of USD's value), None when there is none. ``kind`` and
-    ``value`` are what USD applies, as an op of ours, so ``ops_matrix(ops)`` is the prim's
-    local matrix: the authored value, except that ``orient`` holds the unit quaternion USD
-    reads from it (:func:`usd_orient_quat`) and an entry that contributes nothing is an
-    identity ``matrix`` op.
-
-    ``name`` is the attribute name (``xformOp:translate:pivot``), ``op_type`` USD's op type
-    (``translate``, ``rotateXYZ``, ``orient``, ``transform``, … or ``resetXformStack``),
-    ``precision`` half / float / double, ``type_name`` the attribute's value type
-    (``half3``, ``quatf``, ``matrix4d``). ``status``: "ok"; "no-value" (no value at this
-    time: at the default time an op with only time samples contributes nothing, as USD);
-    "missing" (no such attribute: USD skips it, with a warning); "ignored" (before a later
-    ``!resetXformStack!``: USD ignores it); "reset" (the ``!resetXformStack!`` entry
-    itself). ``time`` is None for the default time.
-    """
-
-    authored: Any = None
-    name: str = ""
-    op_type: str = ""
-    precision: str = ""
-    type_name: str = ""
-    time_samples: int = 0
-    has_default: bool = False
-    status: str = "ok"
-    time: float | None = None
-
-    @property
-    def op_name(self) -> str:
-        """The entry as written in ``xformOpOrder`` (``!invert!`` prefix included)."""
-        if self.status == "reset":
-            return RESET
-        return (INVERT if self.invert else "") + self.name
-
-    @property
-    def contributes(self) -> bool:
-        """False when USD leaves this entry out of the local matrix."""
-        return self.status == "ok"
-
-    def label(self) -> str:
-        """``xformOp:translate:pivot (double3) = (1, 2, 3)``; ``!invert!`` ops as written in
-        xformOpOrder; why an op contributes nothing when it does not."""
-        if self.status == "reset":
-            return f"{RESET} (the parent's transform is not inherited)"
-        head = self.op_name + (f" ({self.type_name})" if self.type_name else "")
-        when = "the default time" if self.time is None else f"time {_num(self.time)}"
-        if self.status == "missing":
-            return f"{head}: no such attribute (USD skips this entry)"
-        if self.status == "ignored":
-            return f"{head}: before a later {RESET} (USD ignores it)"
-        if self.status == "no-value":
-            return f"{head}: no value at {when} (only time samples): contributes nothing"
-        text = f"{head} = {_value_text(_KIND.get(self.op_type, 'matrix'), self.authored)}"
-        if self.kind == "orient" and not np.allclose(self.value, self.authored, atol=1e-12):
-            text += f", applied as the unit quaternion {_value_text('orient', self.value)}"
-        return text
-
-
-def _usd_op(kind: str, authored: Any, invert: bool, status: str, **fields: Any) -> UsdOp:
-    """A UsdOp whose (kind, value) is what USD applies for ``authored``."""
-    if status != "ok" or authored is None:
-        return UsdOp("matrix", _IDENTITY, invert, authored=authored, status=status, **fields)
-    value = tuple(usd_orient_quat(authored).tolist()) if kind == "orient" else authored
-    return UsdOp(kind, value, invert, authored=authored, status=status, **fields)
-
-
-def usd_orient_quat(q: Any) -> Array:
-    """The unit quaternions (w, x, y, z) USD's ``orient`` op applies for authored ``q``
-    (shape (4,) or (..., 4)).
-
-    USD (GfRotation(GfQuat)) takes the angle from the real part alone, 2·acos(clamp(w)),
-    and the axis from the imaginary part, normalized; an imaginary part shorter than 1e-10
-    is no rotation. For a unit quaternion that is the rotation of q; for a non-unit one it
-    differs from the rotation of q/|q|.
-    """
-    a = np.asarray(q, dtype=np.float64)
-    w = np.clip(a[..., 0], -1.0, 1.0)
-    imag = a[..., 1:]
-    n = np.linalg.norm(imag, axis=-1)
-    ok = n > 1e-10
-    out = np.zeros(a.shape)
-    out[..., 0] = np.where(ok, w, 1.0)
-    scale = np.sqrt(1.0 - w * w) / np.where(ok, n, 1.0)
-    out[..., 1:] = np.where(ok[..., None], imag * scale[..., None], 0.0)
-    return out
-
-
-def _value_text(kind: str, v: Any) -> str:
-    """A value of an op of our ``kind``, for people."""
-    if kind == "matrix":
-        rows = np.asarray(v, dtype=float).reshape(4, 4)
-        return "[" + "; ".join(" ".join(_num(x) for x in r) for r in rows) + "] (column vectors)"
-    if kind == "orient":
-        return "(w x y z) (" + ", ".join(_num(x) for x in v) + ")"
-    unit = "°" if kind.startswith("rotate_") else ""
-    if np.ndim(v) == 0:
-        return _num(v) + unit
-    return "(" + ", ".join(_num(x) + unit for x in v) + ")"
-
-
-def _op_value(kind: str, value: Any) -> Any:
-    """A pxr value (Gf vector, quaternion, matrix or float) in our convention."""
-    if kind == "matrix":
-        return tuple(map(tuple, _from_gf([value])[0].tolist()))
-    if kind == "orient":
-        imag = value.GetImaginary()
-        return (float(value.GetReal()), float(imag[0]), float(imag[1]), float(imag[2]))
-    if kind in ("rotate_x", "rotate_y", "rotate_z"):
-        return float(value)
-    return tuple(float(x) for x in value)
-
-
-def _read_ops(prim: Any, time: float | None) -> tuple[list[UsdOp], list[str]]:
-    """The prim's ``xformOpOrder`` entries as UsdOps at ``time`` (None: default), and the
-    raw entries. Per-op Python: only for explain and check, never for world matrices."""
-    from pxr import Usd, UsdGeom
-
-    if not prim.IsA(UsdGeom.Xformable):
-        return [], []  # a Scope or other pass-through prim: no ops
-    tc = Usd.TimeCode.Default() if time is None else Usd.TimeCode(time)
-    xf = UsdGeom.Xformable(prim)
-    order = [str(t) for t in (xf.GetXformOpOrderAttr().Get() or [])]
-    last_reset = max((i for i, t in enumerate(order) if t == RESET), default=-1)
-    ops: list[UsdOp] = []
-    for i, token in enumerate(order):
-        if token == RESET:
-            ops.append(_usd_op("matrix", None, False, "reset", name=RESET, op_type=RESET[1:-1]))
-            continue
-        inverted = token.startswith(INVERT)
-        name = token[len(INVERT) :] if inverted else token
-        attr = prim.GetAttribute(name)
-        parts = name.split(":")
-        op_type = parts[1] if len(parts) > 1 else ""
-        kind = _KIND.get(op_type, "matrix")
-        if not attr:
-            ops.append(
-                _usd_op(kind, None, inverted, "missing", name=name, op_type=op_type, time=time)
-            )
-            continue
-        op = UsdGeom.XformOp(attr, inverted)
-        precision = str(op.GetPrecision()).rsplit("Precision", 1)[-1].lower()
-        n_samples = attr.GetNumTimeSamples()
-        has_default = (
-            attr.GetResolveInfo(Usd.TimeCode.Default()).GetSource() == Usd.ResolveInfoSourceDefault
-        )
-        raw = op.Get(tc)
-        status = "ignored" if i < last_reset else "ok"
-        value = None if raw is None else _op_value(kind, raw)
-        if status == "ok" and raw is None:
-            status = "no-value"
-        ops.append(
-            _usd_op(
-                kind,
-                value,
-                inverted,
-                status,
-                name=name,
-                op_type=op_type,
-                precision=precision,
-                type_name=str(attr.GetTypeName()),
-                time_samples=n_samples,
-                has_default=has_default,
-                time=time,
-            )
-        )
-    return ops, order
-
-
-# --------------------------------------------------------------------------------------------
-# frames and the scene
-
-
-class UsdFrame(Frame):
-    """A frame read from a USD prim (``form="usd"``). ``ops`` (the prim's xformOpOrder as
-    :class:`UsdOp`) are read from the stage on first access, at the default time;
-    :meth:`ops_at` reads them at another time. ``prim_type`` is the prim's type name,
-    ``xformable`` False for a pass-through prim (a Scope above an Xform: no ops, identity),
-    ``resets_xform_stack`` whether it has ``!resetXformStack!``."""
-
-    def __init__(
-        self, scene: UsdScene, index: int, path: str, parent: int, prim_type: str, **kw: Any
-    ) -> None:
-        self._scene = scene
-        self._index = index
-        self._ops: list[Op] | None = None
-        self._order: list[str] | None = None
-        self.prim_type = prim_type
-        self.resets_xform_stack = bool(scene._resets[index])
-        self.xformable = bool(scene._xformable[index])
-        super().__init__(path=path, name=path.rsplit("/", 1)[-1], parent=parent, ops=None, **kw)
-
-    @property  # type: ignore[override]
-    def ops(self) -> list[Op]:
-        if self._ops is None:
-            ops, self._order = self._scene._read_ops(self._index, None)
-            self._ops = list(ops)
-        return self._ops
-
-    @ops.setter
-    def ops(self, value: list[Op] | None) -> None:
-        self._ops = None if value is None else list(value)
-
-    @property
-    def op_order(self) -> list[str]:
-        """The raw ``xformOpOrder`` entries (``!invert!``, ``!resetXformStack!`` included)."""
-        if self._order is None:
-            _ = self.ops
-        return list(self._order or [])
-
-    def ops_at(self, time: float | None) -> list[Op]:
-        """The ops with their values at ``time`` (None: the default time)."""
-        if time is None:
-            return self.ops
-        return list(self._scene._read_ops(self._index, time)[0])
 
 
 class UsdScene(Scene):
     """A Scene read from a USD stage (see the module docstring). ``stage`` is the open
-    Usd.Stage; ``frames`` are :class:`UsdFrame` objects built on first access."""
+    Usd.Stage (for USD's own tools; consumers use the Scene contract); ``frames`` are
+    :class:`UsdFrame` objects built on first access."""
 
     stage: Any
     _prims: list[Any]
@@ -319,6 +77,7 @@ class UsdScene(Scene):
     _resets: NDArray[np.bool_]
     _xformable: NDArray[np.bool_]
     _is_mesh: NDArray[np.bool_]
+    _sampled: NDArray[np.bool_] | None = None
 
     @property
     def frames(self) -> list[Frame]:
@@ -339,7 +98,7 @@ class UsdScene(Scene):
                         path,
                         parents[i],
                         self._types[i],
-                        mesh=MESH_PREFIX + path if is_mesh[i] else None,
+                        mesh=UsdPrimMeshSource(self, i, path) if is_mesh[i] else None,
                         instance_of=instance_of,
                         form="usd",
                     )
@@ -356,124 +115,36 @@ class UsdScene(Scene):
             self._usd_time_range = _time_range(self.stage)
         return self._usd_time_range
 
+    @property  # type: ignore[override]
+    def prototypes(self) -> Mapping[str, PrototypeInfo]:
+        """Per prototype (its path): an instance takes all its children from it."""
+        out: dict[str, PrototypeInfo] = {}
+        for i, f in enumerate(self.frames):
+            if f.instance_of is not None and f.instance_of not in out:
+                out[f.instance_of] = PrototypeInfo(len(self.children(i)), False)
+        return out
+
+    def _reader_files(self) -> list[str]:
+        return [layer.realPath for layer in self.stage.GetUsedLayers() if layer.realPath]
+
     def _read_ops(self, index: int, time: float | None) -> tuple[list[UsdOp], list[str]]:
         # Warnings about these ops were reported at load time: captured and dropped here.
-        with _diagnostics(self.source or "", self._paths[index]):
-            return _read_ops(self._prims[index], time)
+        with diagnostics(self.source or "", self._paths[index]):
+            return read_ops(self._prims[index], time)
 
+    def _animated(self, index: int) -> bool:
+        """Whether prim ``index``'s xformOps have time samples (all prims found at once,
+        only when a layer of the stage has time samples at all)."""
+        if self._sampled is None:
+            from pxr import UsdGeom
 
-# --------------------------------------------------------------------------------------------
-# diagnostics
-
-
-_NAMESPACE = re.compile(r"pxrInternal_\w+?__pxrReserved__::")
-_TF_ERROR = re.compile(
-    r"Error in '[^']*' at line \d+ in file \S+ : '(.*?)'\s*(?=\n\s*Error in |\Z)", re.S
-)
-_FILE_LINE = re.compile(r"(?P<file>[^\s@'<>]+?):(?P<line>\d+):(?P<col>\d+): (?P<msg>.*)", re.S)
-_CONTEXT = re.compile(r"\s*\(instantiating stage on stage @[^@]*@ <0x[0-9a-f]+>\)\s*$")
-_IN_PRIM = re.compile(r"^In <(?P<prim>[^>]*)>: ")
-_AT_PRIM = re.compile(r"prim at path <(?P<prim>[^>]*)>")
-
-
-def _clean(text: str) -> str:
-    text = _NAMESPACE.sub("", text)
-    text = _CONTEXT.sub("", text)
-    return " ".join(text.split())
-
-
-@dataclass
-class _Diagnostics:
-    """USD warnings captured while a block ran (commentary strings, cleaned)."""
-
-    warnings: list[str]
-
-
-@contextlib.contextmanager
-def _diagnostics(file: str, prim: str | None = None) -> Iterator[_Diagnostics]:
-    """Capture USD's diagnostics (a UsdUtils.CoalescingDiagnosticDelegate: nothing is
-    printed) and turn a Tf error raised inside the block into an XformtreeError naming
-    ``file`` (and ``prim``), or the FILE:LINE:COL USD gives for a parse error."""
-    from pxr import Tf, UsdUtils
-
-    out = _Diagnostics([])
-    delegate = UsdUtils.CoalescingDiagnosticDelegate()
-    try:
-        yield out
-    except Tf.ErrorException as e:
-        raise _tf_error(e, file, prim) from None
-    finally:
-        for d in delegate.TakeUncoalescedDiagnostics():
-            if "WARNING" in str(d.diagnosticCodeString) or "ERROR" in str(d.diagnosticCodeString):
-                out.warnings.append(_clean(str(d.commentary)))
-        del delegate
-
-
-def _tf_error(e: BaseException, file: str, prim: str | None) -> XformtreeError:
-    """An XformtreeError from a Tf.ErrorException's text (one "Error in …" line per error)."""
-    msgs = [_clean(m.group(1)) for m in _TF_ERROR.finditer(str(e))]
-    if not msgs:
-        msgs = [_clean(str(e)) or type(e).__name__]
-    detail = [m for m in msgs if not m.startswith("Failed to open layer")] or msgs
-    for m in detail:
-        loc = _FILE_LINE.match(m)
-        if loc:
-            return XformtreeError(
-                loc.group("msg").strip(),
-                file=loc.group("file"),
-                line=int(loc.group("line")),
-                col=int(loc.group("col")),
-            )
-    message = "; ".join(detail)
-    if prim is None and all(m.startswith("Failed to open layer") for m in msgs):
-        message = "not a USD stage (USD: " + message + ")"
-    elif prim is None and any("is not a valid" in m or "bootstrap" in m for m in detail):
-        message = "not a USD stage (USD: " + message + ")"
-    return XformtreeError(message, file=file, prim=prim)
-
-
-def _finding_of(text: str, file: str) -> Finding:
-    """A captured USD warning as a Finding (code by what it says; all of them are errors
-    for ``check``)."""
-    frame = None
-    m = _IN_PRIM.match(text) or _AT_PRIM.search(text)
-    if m:
-        frame = m.group("prim")
-    body = _IN_PRIM.sub("", text)
-    if "sublayer" in text:
-        code = "missing-sublayer"
-    elif "for reference" in text:
-        code = "missing-reference"
-    elif "for payload" in text:
-        code = "missing-payload"
-    elif "xformOp" in text and "Unable to get attribute" in text:
-        code = "missing-op-attribute"
-    else:
-        code = "usd-warning"
-    return Finding(code, "USD: " + body, frame=frame, file=file)
-
-
-def _layer_failure(text: str) -> XformtreeError | None:
-    """A sublayer or referenced layer that exists but fails to parse: USD skips it with a
-    warning; for us it is an error at USD's FILE:LINE:COL."""
-    head, sep, reason = text.partition(" -- ")
-    if not sep:
-        return None
-    reason = reason.rstrip(" .;").removesuffix("; skipping").rstrip(" .;")
-    loc = _FILE_LINE.match(reason)
-    what = head.split(" for ", 1)[0] if " for " in head else head
-    if loc:
-        return XformtreeError(
-            f"{loc.group('msg').strip()} (a layer of this stage; USD: {_IN_PRIM.sub('', what)})",
-            file=loc.group("file"),
-            line=int(loc.group("line")),
-            col=int(loc.group("col")),
-        )
-    return XformtreeError(f"USD: {_IN_PRIM.sub('', head)}: {reason}")
-
-
-# --------------------------------------------------------------------------------------------
-# reading
+            sampled = np.zeros(len(self), dtype=bool)
+            if any(layer.ListAllTimeSamples() for layer in self.stage.GetUsedLayers()):
+                xf = UsdGeom.Xformable
+                for i in np.flatnonzero(self._xformable).tolist():
+                    sampled[i] = bool(xf(self._prims[i]).GetTimeSamples())
+            self._sampled = sampled
+        return bool(self._sampled[index])
 
 
 def _open_stage(file: str) -> tuple[Any, list[str]]:
@@ -481,7 +152,7 @@ def _open_stage(file: str) -> tuple[Any, list[str]]:
 
     with open(file, "rb"):  # a missing or unreadable file is an OSError, as for YAML
         pass
-    with _diagnostics(file) as diags:
+    with diagnostics(file) as diags:
         stage = Usd.Stage.Open(file, Usd.Stage.LoadAll)
     if stage is None:
         raise XformtreeError("not a USD stage (pxr could not open it)", file=file)
@@ -610,11 +281,11 @@ def _bad_local_error(scene_file: str, path: str, prim: Any, local: Array) -> Xfo
     when there is one."""
     from ...transform import affine
 
-    ops, _ = _read_ops(prim, None)
+    ops, _ = read_ops(prim, None)
     for op in ops:
         if not op.contributes:
             continue
-        text = _value_text(_KIND.get(op.op_type, "matrix"), op.authored)
+        text = value_text(KIND.get(op.op_type, "matrix"), op.authored)
         if not np.isfinite(np.asarray(op.authored, dtype=np.float64)).all():
             return XformtreeError(f"{op.op_name} = {text}: not finite", file=scene_file, prim=path)
         if op.invert:
@@ -683,7 +354,7 @@ class _Dynamic:
     def __call__(self, time: float) -> tuple[NDArray[np.int64], Array]:
         from pxr import Usd, UsdGeom
 
-        with _diagnostics(self.file):
+        with diagnostics(self.file):
             if self.index is None:
                 self.index = self._find()
             idx = self.index
@@ -700,12 +371,12 @@ class _Dynamic:
                     from pxr import Tf
 
                     if isinstance(e, Tf.ErrorException):
-                        err = _tf_error(e, self.file, self.paths[i])
+                        err = tf_error(e, self.file, self.paths[i])
                         raise XformtreeError(
                             f"{err.message} (at time {_num(time)})", file=self.file, prim=err.prim
                         ) from None
                     raise
-        local = _from_gf(mats)
+        local = from_gf(mats)
         paths = [self.paths[i] for i in idx.tolist()]
         _check_locals(self.file, paths, prims, local, f" (at time {_num(time)})")
         return idx, local
@@ -762,7 +433,7 @@ def load_usd_scene(path: str | os.PathLike[str]) -> UsdScene:
     file = os.fspath(path)
     stage, warnings = _open_stage(file)
     for text in warnings:
-        err = _layer_failure(text)
+        err = layer_failure(text)
         if err is not None:
             raise err if err.file else XformtreeError(err.message, file=file)
     with _gc_paused():
@@ -771,12 +442,12 @@ def load_usd_scene(path: str | os.PathLike[str]) -> UsdScene:
 
 def _scene_of(stage: Any, file: str, warnings: list[str]) -> UsdScene:
     try:
-        with _diagnostics(file) as diags:
+        with diagnostics(file) as diags:
             paths, parents, prims, types, mats, resets = _traverse(stage)
     except _PrimError as e:
-        raise _tf_error(e.error, file, e.prim) from None
+        raise tf_error(e.error, file, e.prim) from None
     warnings = warnings + diags.warnings
-    local = _from_gf(mats)
+    local = from_gf(mats)
     _check_locals(file, paths, prims, local, "")
     up, mpu, found = _stage_metadata(stage, file)
     seen: set[str] = set()
@@ -784,7 +455,7 @@ def _scene_of(stage: Any, file: str, warnings: list[str]) -> UsdScene:
     for text in warnings:
         if text not in seen:
             seen.add(text)
-            findings.append(_finding_of(text, file))
+            findings.append(finding_of(text, file))
     findings += found
     reset = np.asarray(resets, dtype=bool)
     parent_arr = np.asarray(parents, dtype=np.int64)
@@ -802,6 +473,13 @@ def _scene_of(stage: Any, file: str, warnings: list[str]) -> UsdScene:
         dynamic=_Dynamic(file, stage, paths, prims, is_xformable),
     )
     scene.stage = stage
+    tcps = float(stage.GetTimeCodesPerSecond())
+    scene._set_meta(
+        format="usd",
+        time_unit="time codes",
+        time_codes_per_second=tcps,
+        time_note=f"USD time codes ({_num(tcps)} per second)",
+    )
     scene._prims = prims
     scene._types = types
     scene._resets = reset

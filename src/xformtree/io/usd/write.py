@@ -1,7 +1,7 @@
 """Scene -> OpenUSD stage: Xform prims whose xformOps reproduce the scene's ops op for op.
 
 Conventions: our matrices are column-vector (translation in ``M[:3, 3]``); USD's GfMatrix4d
-is the transpose. That transpose happens here, once, in :func:`gf_matrix`. Every authored
+is the transpose, taken in :mod:`xformtree.io.usd.layout` (:func:`to_gf`). Every authored
 op is double precision (``double``, ``double3``, ``quatd``, ``matrix4d``) so a round trip
 keeps world matrices to ~1e-15.
 
@@ -45,17 +45,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...errors import XformtreeError
-from ...scene.model import Frame, Scene
+from ...scene.model import Frame, PrototypeInfo, Scene
+from ...scene.sources import MeshSource
 from ...transform.keyframes import Track, TrackSet
 from ...transform.ops import Op
 from .. import atomic
+from .layout import to_gf
 
 __all__ = [
     "USD_EXTENSIONS",
     "PrototypeInfo",
     "UsdOp",
     "UsdWriteSummary",
-    "gf_matrix",
     "usd_ops",
     "write_usd",
 ]
@@ -76,15 +77,6 @@ _VALUE_TYPE = {  # op type -> Sdf value type name (double precision everywhere)
     "transform": "Matrix4d",
 }
 _AXIS = {"x": 0, "y": 1, "z": 2}
-
-
-@dataclass(frozen=True)
-class PrototypeInfo:
-    """What the scene model does not keep about a YAML prototype: how many of an
-    instance's children come from it (they come first) and whether it has a mesh."""
-
-    children: int
-    has_mesh: bool
 
 
 @dataclass
@@ -235,10 +227,9 @@ def frame_usd_ops(frame: Frame, time: float | None = None) -> list[UsdOp]:
     if frame.track is not None:
         return _keyed_ops(frame.track, time)
     ops = frame.ops
-    if frame.form == "usd":  # a USD prim's ops: those USD applies (no reset: not a YAML op)
-        if any(getattr(op, "status", "") == "reset" for op in ops):
-            raise XformtreeError("!resetXformStack! is not written back to USD by convert")
-        ops = [op for op in ops if getattr(op, "contributes", True)]
+    if any(op.resets for op in ops):
+        raise XformtreeError("!resetXformStack! is not written back to USD by convert")
+    ops = [op for op in ops if op.contributes]  # entries that add nothing are left out
     return usd_ops(ops, "pivot" if frame.form == "trs" else "about")
 
 
@@ -266,21 +257,14 @@ def _op_names(ops: Sequence[UsdOp]) -> tuple[list[str], list[str]]:
 
 
 # --------------------------------------------------------------------------------------------
-# pxr values (the one transpose)
-
-
-def gf_matrix(m: Array) -> Any:
-    """GfMatrix4d of our column-vector matrix: USD's row-vector layout is the transpose."""
-    from pxr import Gf
-
-    return Gf.Matrix4d(np.asarray(m, dtype=np.float64).T.tolist())
+# pxr values
 
 
 def _gf_value(op_type: str, value: Any) -> Any:
     from pxr import Gf
 
     if op_type == "transform":
-        return gf_matrix(value)
+        return to_gf(value)
     if op_type == "orient":
         w, x, y, z = (float(c) for c in value)
         return Gf.Quatd(w, x, y, z)
@@ -314,7 +298,7 @@ class _Writer:
         for i, f in enumerate(self.frames):
             (self.kids[f.parent] if f.parent >= 0 else roots).append(i)
         self.roots = roots
-        self.mesh_cache: dict[str, Any] = {}
+        self.mesh_cache: dict[int, Any] = {}
         self.proto_paths: dict[str, str] = {}
         self.proto_queue: list[tuple[str, int]] = []
         self.times: list[float] = []
@@ -453,27 +437,31 @@ class _Writer:
         self.summary.animated_frames += animated
         self.attr(spec, "xformOpOrder", "TokenArray", Vt.TokenArray(order), uniform=True)
 
-    def load_mesh(self, path: str, f: Frame) -> Any:
-        mesh = self.mesh_cache.get(path)
+    def load_mesh(self, src: MeshSource, f: Frame) -> Any:
+        """The frame's meshes merged into one (each source read once)."""
+        mesh = self.mesh_cache.get(id(src))
         if mesh is None:
-            from ...mesh.formats import merge_meshes, read_mesh_file
+            from ...mesh.formats import merge_meshes
 
-            if not os.path.exists(path):
-                src = f.source
+            if not src.exists():
+                file, line, col = f.source or (None, None, None)
                 raise XformtreeError(
-                    f"frame {f.path}: mesh file {path} does not exist (convert needs every mesh)",
-                    file=src[0] if src else None,
-                    line=src[1] if src else None,
-                    col=src[2] if src else None,
+                    f"frame {f.path}: mesh {src.label} does not exist (convert needs every mesh)",
+                    file=file,
+                    line=line,
+                    col=col,
                 )
-            asset = read_mesh_file(path)
-            mesh = self.mesh_cache[path] = merge_meshes(asset.meshes, Path(path).stem)
+            meshes = src.load(self.time)
+            if not meshes:
+                raise XformtreeError(f"frame {f.path}: mesh {src.label} has no points")
+            name = Path(src.file).stem if src.file else f.name
+            mesh = self.mesh_cache[id(src)] = merge_meshes(meshes, name)
         return mesh
 
-    def author_mesh(self, spec: Any, path: str, f: Frame) -> None:
+    def author_mesh(self, spec: Any, src: MeshSource, f: Frame) -> None:
         from pxr import Vt
 
-        m = self.load_mesh(path, f)
+        m = self.load_mesh(src, f)
         self.summary.meshes += 1
         f32 = np.float32
         self.attr(spec, "points", "Point3fArray", Vt.Vec3fArray.FromNumpy(m.vertices.astype(f32)))

@@ -40,6 +40,7 @@ from ...errors import XformtreeError
 from ...rotation.axis_angle import quat_from_axis_angle
 from ...rotation.euler import parse_seq, quat_from_euler
 from ...scene.model import Finding, Frame, Scene, _LazyFrame
+from ...scene.sources import FileMeshSource
 from ...transform.keyframes import Track
 from ...transform.ops import (
     KINDS,
@@ -1791,6 +1792,7 @@ class _Reader:
         protos = self.protos
         locator = self.locator
         mesh_path = self._mesh_path
+        mesh_source = FileMeshSource.per_file()
         sources: dict[int, _Where] = {}
         frames: list[Frame] = []
         for i, d in enumerate(def_of):
@@ -1809,7 +1811,7 @@ class _Reader:
                     parents[i],
                     list(def_ops[d]),
                     tracks.get(d),
-                    None if mesh is None else mesh_path(mesh),
+                    None if mesh is None else mesh_source(mesh_path(mesh)),
                     inst,
                     src,  # type: ignore[arg-type]
                     rec.form,

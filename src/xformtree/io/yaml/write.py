@@ -10,24 +10,13 @@ Frames are nested as ``children`` (depth-first, in scene order); prototypes are 
 back when the instancing is known. The text is built with explicit stacks: no recursion
 limit on depth. Mesh paths are relative to the output file's folder.
 
-A USD scene (``form == "usd"`` frames, :mod:`xformtree.io.usd.read`) is written as USD
-composes it:
-
-- one op per xformOp that contributes (its name as a comment; ``!invert!`` as
-  ``invert: true``; ``transform`` as ``matrix`` rows); an orient whose quaternion is not
-  unit as the unit quaternion of the rotation USD makes of it (GfRotation: 2·acos(w) about
-  the imaginary part);
-- an animated prim as keyframes when its ops are the TRS layout ``[translate?,
-  translate:P?, orient | rotateX/Y/Z?, scale?, !invert!translate:P?]``, keyed at every
-  sample time of any of them (rotateX/Y/Z keys densified so no step reaches 120 degrees:
-  SLERP then follows USD's linear angle). Other animation (matrix ops, several rotation
-  axes, scale before rotate, blocked values, held interpolation) cannot be held exactly
-  and is an error that suggests ``time``;
-- ``!resetXformStack!`` as a ``matrix`` op undoing the parent's world matrix (exact while
-  no ancestor moves; otherwise an error that suggests ``time``);
-- prims between frames (Scope and other non-xformable prims) as identity frames, so every
-  path is kept; instances (their prototype's subtree) as YAML prototypes;
-- each Mesh prim exported in its own space to ``<OUT stem>_meshes/<prim path>.<format>``.
+Any scene is written the same way, from the scene contract alone
+(:mod:`xformtree.io.yaml.write_frames`): one op per op that contributes (a reader's op name
+as a comment), animated frames of other readers as keyframes via ``Frame.keyframes()``
+(USD's TRS-layout time samples; otherwise an error that suggests ``time``), an op that
+resets the parent's transform as a ``matrix`` op undoing it, instancing from the caller or
+``Scene.prototypes``, and mesh sources that live in the scene file (USD Mesh prims)
+exported in their frame's space to ``<OUT stem>_meshes/<frame path>.<format>``.
 """
 
 from __future__ import annotations
@@ -45,12 +34,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...errors import XformtreeError
-from ...scene.model import Scene
-from ...transform.keyframes import Track, TrackSet
+from ...scene.model import PrototypeInfo, Scene
+from ...transform.keyframes import Track
 from ...transform.ops import Op
 from .. import atomic
-from ..usd.read import usd_orient_quat
-from ..usd.write import PrototypeInfo
+from .write_frames import Out, frames_out
 
 __all__ = ["YAML_EXTENSIONS", "YamlWriteSummary", "scene_yaml", "write_yaml"]
 
@@ -166,54 +154,13 @@ def _keyframe_lines(tr: Track, indent: str, out: list[str]) -> None:
         out.append(f"{indent}  - {{{', '.join(parts)}}}")
 
 
-def _static_keyed_ops(tr: Track, time: float) -> list[Op]:
-    """A keyed frame's transform at ``time`` as ops: translate, about pivot [orient, scale]."""
-    from ...transform.ops import trs_ops
-
-    c = TrackSet([tr]).channels(time)
-    rot = Op("orient", tuple(c["rotation"][0].tolist())) if tr.rotation is not None else None
-    return trs_ops(
-        None if tr.translate is None else c["translate"][0],
-        rot,
-        None if tr.scale is None else c["scale"][0],
-        None if tr.pivot is None else c["pivot"][0],
-    )
-
-
-@dataclass
-class _Out:
-    """A frame as it is written: ``ops`` (static) or ``track`` (keyframes), ``mesh`` (a file,
-    or ``usd:<prim path>`` to export), ``instance`` (a prototype name), ``note`` (a comment)."""
-
-    name: str
-    path: str
-    parent: int
-    ops: list[Op]
-    track: Track | None = None
-    mesh: str | None = None
-    instance: str | None = None
-    note: str | None = None
-
-
-def _scene_frames(scene: Scene, time: float | None) -> list[_Out]:
-    """The frames of a YAML (or array-built) scene, as they are written."""
-    out: list[_Out] = []
-    for f in scene.frames:
-        track = f.track if time is None else None
-        ops = (
-            f.ops if f.track is None else ([] if time is None else _static_keyed_ops(f.track, time))
-        )
-        out.append(_Out(f.name, f.path, f.parent, list(ops), track, f.mesh, f.instance_of))
-    return out
-
-
 class _Emitter:
     def __init__(
         self,
-        frames: list[_Out],
+        frames: list[Out],
         out_dir: Path,
         prototypes: Mapping[str, PrototypeInfo],
-        mesh_file: Callable[[_Out], str | None],
+        mesh_file: Callable[[Out], str | None],
         summary: YamlWriteSummary,
     ) -> None:
         self.frames = frames
@@ -244,7 +191,7 @@ class _Emitter:
         self.proto_first.setdefault(f.instance, i)  # type: ignore[arg-type]
         return kids[: info.children], kids[info.children :], info
 
-    def mesh_line(self, f: _Out, indent: str, out: list[str]) -> None:
+    def mesh_line(self, f: Out, indent: str, out: list[str]) -> None:
         mesh = self.mesh_file(f)
         if mesh is not None:
             self.summary.meshes += 1
@@ -316,12 +263,6 @@ class _Emitter:
         return "\n".join(out) + "\n"
 
 
-def _file_mesh(f: _Out) -> str | None:
-    if f.mesh is not None and f.mesh.startswith(_USD_MESH):
-        raise XformtreeError(f"frame {f.path}: its mesh is a USD prim: write_yaml exports it")
-    return f.mesh
-
-
 def scene_yaml(
     scene: Scene,
     out_dir: str | os.PathLike[str],
@@ -330,308 +271,25 @@ def scene_yaml(
     prototypes: Mapping[str, PrototypeInfo] | None = None,
     comment: str | None = None,
 ) -> tuple[str, YamlWriteSummary]:
-    """The YAML text of a YAML (or array-built) scene, mesh paths relative to ``out_dir``.
+    """The YAML text of a scene whose meshes are all files, mesh paths relative to
+    ``out_dir``.
 
-    ``time``: keyed frames as static ops at that time instead of keyframes. ``prototypes``:
-    the instancing to write back (else instanced subtrees are written out in full). USD
-    scenes need their meshes exported: :func:`write_yaml` does that.
+    ``time``: animated frames as static ops at that time instead of keyframes.
+    ``prototypes``: the instancing to write back (else ``scene.prototypes``, else instanced
+    subtrees are written out in full). Meshes that live in the scene file (no ``file``)
+    need exporting: :func:`write_yaml` does that.
     """
     summary = YamlWriteSummary("", frames=len(scene))
-    em = _Emitter(
-        _scene_frames(scene, time), Path(out_dir), dict(prototypes or {}), _file_mesh, summary
-    )
+    frames, protos, warns = frames_out(scene, time, prototypes)
+    summary.warnings.extend(warns)
+
+    def mesh_file(f: Out) -> str | None:
+        if f.mesh is not None and f.mesh.file is None:
+            raise XformtreeError(f"frame {f.path}: its mesh {f.mesh.label} needs exporting")
+        return None if f.mesh is None else f.mesh.file
+
+    em = _Emitter(frames, Path(out_dir), protos, mesh_file, summary)
     return em.document(scene.up_axis, scene.meters_per_unit, comment), summary
-
-
-# --------------------------------------------------------------------------------------------
-# USD scenes
-
-
-_USD_MESH = "usd:"
-_PASS = "not xformable in USD, passes its parent's transform through"
-_TRS_ROTATIONS = ("orient", "rotateX", "rotateY", "rotateZ")
-
-
-def _suffix(name: str) -> str:
-    parts = name.split(":", 2)
-    return parts[2] if len(parts) == 3 else ""
-
-
-def _trs_pattern(ops: Sequence[Any]) -> dict[str, int] | None:
-    """Positions of the TRS channels when the ops are ``[translate?, (translate:P,)?
-    rotation?, scale?, (!invert!translate:P)?]`` (rotation: orient or one rotateX/Y/Z), the
-    only layout YAML keyframes can hold; else None."""
-    if any(op.status != "ok" and op.status != "no-value" for op in ops):
-        return None
-    types = [op.op_type for op in ops]
-    inv = [op.invert for op in ops]
-    found: dict[str, int] = {}
-    lo, hi = 0, len(ops)
-    if hi >= 2 and types[-1] == "translate" and inv[-1]:
-        name = ops[-1].name
-        pivot = next((k for k in range(hi - 1) if ops[k].name == name and not inv[k]), None)
-        if pivot is None:
-            return None
-        found["pivot"] = pivot
-        pre = ops[:pivot]
-        if len(pre) > 1 or (pre and (types[0] != "translate" or inv[0])):
-            return None
-        if pre:
-            found["translate"] = 0
-        lo, hi = pivot + 1, hi - 1
-    elif hi and types[0] == "translate" and not inv[0]:
-        found["translate"] = 0
-        lo = 1
-    k = lo
-    if k < hi and types[k] in _TRS_ROTATIONS and not inv[k]:
-        found["rotation"] = k
-        k += 1
-    if k < hi and types[k] == "scale" and not inv[k]:
-        found["scale"] = k
-        k += 1
-    return found if k == hi else None
-
-
-def _axis_quat(axis: str, degrees: Array) -> Array:
-    from ...rotation.axis_angle import quat_from_axis_angle
-
-    vec = np.zeros(3)
-    vec["XYZ".index(axis)] = 1.0
-    return quat_from_axis_angle(np.broadcast_to(vec, (len(degrees), 3)), degrees, degrees=True)
-
-
-class _UsdFrames:
-    """The frames of a USD scene as they are written (see :func:`write_yaml`)."""
-
-    def __init__(self, scene: Any, time: float | None) -> None:
-        from pxr import Usd, UsdGeom
-
-        self.Usd, self.UsdGeom = Usd, UsdGeom
-        self.scene = scene
-        self.time = time
-        self.file = scene.source or ""
-        self.warnings: list[str] = []
-        stage = scene.stage
-        self.held = stage.GetInterpolationType() == Usd.InterpolationTypeHeld
-        any_samples = time is None and any(
-            layer.ListAllTimeSamples() for layer in stage.GetUsedLayers()
-        )
-        frames = scene.frames
-        self.animated = np.zeros(len(frames), dtype=bool)
-        if any_samples:
-            for i, f in enumerate(frames):
-                if getattr(f, "xformable", True):
-                    prim = stage.GetPrimAtPath(f.path)
-                    self.animated[i] = bool(UsdGeom.Xformable(prim).GetTimeSamples())
-        # An ancestor is animated: compose down the parents (frames are depth-first).
-        self.moving = self.animated.copy()
-        parents = scene.parents
-        for i in range(len(frames)):
-            p = int(parents[i])
-            if p >= 0 and self.moving[p]:
-                self.moving[i] = True
-
-    def fail(self, path: str, message: str) -> XformtreeError:
-        return XformtreeError(message, file=self.file, prim=path)
-
-    def build(self) -> tuple[list[_Out], dict[str, PrototypeInfo]]:
-        scene = self.scene
-        frames = scene.frames
-        out: list[_Out] = []
-        index: dict[str, int] = {}  # path -> position in out
-        proto_names: dict[str, str] = {}
-        for i, f in enumerate(frames):
-            parent_path = frames[f.parent].path if f.parent >= 0 else ""
-            parent = index.get(parent_path, -1)
-            # Prims between the frame and its xformable parent (Scope…): identity frames.
-            between = f.path[len(parent_path) + 1 :].split("/")[:-1]
-            prefix = parent_path
-            for name in between:
-                prefix = f"{prefix}/{name}"
-                got = index.get(prefix)
-                if got is None:
-                    got = index[prefix] = len(out)
-                    out.append(_Out(name, prefix, parent, [], note="prim: " + _PASS))
-                parent = got
-            index[f.path] = len(out)
-            item = _Out(f.name, f.path, parent, [], mesh=f.mesh)
-            if not getattr(f, "xformable", True):
-                item.note = f"{getattr(f, 'prim_type', '') or 'typeless'} prim: " + _PASS
-            if f.instance_of is not None:
-                name = proto_names.get(f.instance_of)
-                if name is None:
-                    name = proto_names[f.instance_of] = f"prototype_{len(proto_names) + 1}"
-                item.instance = name
-            if self.animated[i]:
-                item.track = self.track(i, f)
-            else:
-                item.ops = self.static_ops(i, f)
-            out.append(item)
-        # Every descendant of a USD instance comes from its prototype.
-        counts = [0] * len(out)
-        for o in out:
-            if o.parent >= 0:
-                counts[o.parent] += 1
-        protos: dict[str, PrototypeInfo] = {}
-        for j, o in enumerate(out):
-            if o.instance is not None:
-                protos.setdefault(o.instance, PrototypeInfo(counts[j], False))
-        return out, protos
-
-    def static_ops(self, i: int, f: Any) -> list[Op]:
-        ops = f.ops if self.time is None else f.ops_at(self.time)
-        out: list[Op] = []
-        for op in ops:
-            if op.status == "reset":
-                out.append(self.reset_op(i, f))
-            elif op.contributes:
-                out.append(self.non_unit_orient(op) if op.kind == "orient" else op)
-        return out
-
-    def non_unit_orient(self, op: Any) -> Op:
-        """An orient op whose authored quaternion is not unit: USD turns it into the
-        rotation by 2·acos(w) about the imaginary part (GfRotation), not into the normalized
-        quaternion's, so that rotation's unit quaternion is written."""
-        q = np.asarray(_authored(op), dtype=np.float64)
-        if abs(float(np.dot(q, q)) - 1.0) <= 4e-16:
-            return op
-        value = tuple(usd_orient_quat(q).tolist())
-        return _NamedOp("orient", value, op.invert, name=f"{op.name} (as USD reads |q| != 1)")
-
-    def reset_op(self, i: int, f: Any) -> Op:
-        """``!resetXformStack!``: YAML has none, so the parent's world matrix is undone by a
-        ``matrix`` op (world = local, as USD) — exact while the parents do not move."""
-        from ...transform import affine
-
-        p = int(self.scene.parents[i])
-        if p < 0:
-            return _NamedOp("matrix", _IDENTITY, name="!resetXformStack! (a root)")
-        if self.moving[p]:
-            raise self.fail(
-                f.path,
-                "!resetXformStack! under animated parents: YAML has no reset, and undoing the "
-                "parents' transform with one matrix holds at one time only (use --time T)",
-            )
-        try:
-            inv = affine.invert(self.scene.world(self.time)[p])
-        except XformtreeError:
-            raise self.fail(
-                f.path, "!resetXformStack! under a singular parent transform: cannot undo it"
-            ) from None
-        self.warnings.append(
-            f"{self.file}: {f.path}: !resetXformStack! written as a matrix op that undoes the "
-            "parent's world matrix (YAML has no reset)"
-        )
-        rows = tuple(map(tuple, inv.tolist()))
-        return _NamedOp("matrix", rows, name="!resetXformStack! (the parent's world undone)")
-
-    def track(self, i: int, f: Any) -> Track:
-        """An animated prim as keyframes: exact when its ops are the TRS layout (translate,
-        pivot, orient or one rotateX/Y/Z, scale), each sampled where any has a sample."""
-        ops = f.ops
-        names = [op.op_name for op in ops]
-        pattern = _trs_pattern(ops)
-        if pattern is None or self.held:
-            why = "held interpolation" if self.held else "ops " + ", ".join(names)
-            raise self.fail(
-                f.path,
-                f"time-sampled xformOps ({why}) that YAML keyframes cannot hold exactly: "
-                "keyframes are translate, pivot, a rotation (orient or one rotateX/Y/Z) and "
-                "scale in that order, interpolated linearly (rotation by SLERP); use --time T "
-                "to write the scene as it is at one time",
-            )
-        Usd, UsdGeom = self.Usd, self.UsdGeom
-        prim = self.scene.stage.GetPrimAtPath(f.path)
-        usd_ops = UsdGeom.Xformable(prim).GetOrderedXformOps()
-        times = sorted({t for op in usd_ops for t in op.GetTimeSamples()})
-        for op, xop in zip(ops, usd_ops, strict=False):
-            if xop.GetNumTimeSamples() and op.has_default:
-                first = xop.Get(Usd.TimeCode(times[0]))
-                if xop.Get(Usd.TimeCode.Default()) != first:
-                    self.warnings.append(
-                        f"{self.file}: {f.path}: {op.op_name} has a default value unlike its "
-                        "first time sample: YAML keyframes keep the samples"
-                    )
-            elif xop.GetNumTimeSamples():
-                self.warnings.append(
-                    f"{self.file}: {f.path}: {op.op_name} has only time samples (at USD's "
-                    "default time it contributes nothing): YAML keyframes start at its first "
-                    "sample"
-                )
-        rot = pattern.get("rotation")
-        rot_type = ops[rot].op_type if rot is not None else None
-        if rot_type is not None and rot_type != "orient":
-            times = self.densify(f, rot, times)
-        values = [f.ops_at(t) for t in times]
-        for t, vals in zip(times, values, strict=True):
-            for k in pattern.values():
-                if vals[k].status != "ok":
-                    raise self.fail(
-                        f.path,
-                        f"{vals[k].op_name} has no value at time {_num(t)} (blocked): YAML "
-                        "keyframes cannot hold that; use --time T",
-                    )
-
-        def chan(name: str) -> Array | None:
-            k = pattern.get(name)
-            if k is None:
-                return None
-            return np.array([_authored(vals[k]) for vals in values], dtype=np.float64)
-
-        rotation = chan("rotation")
-        if rotation is not None and rot_type != "orient":
-            rotation = _axis_quat(rot_type[-1], rotation)  # type: ignore[index]
-        elif rotation is not None:
-            off = float(np.abs(np.einsum("ij,ij->i", rotation, rotation) - 1.0).max())
-            if off > _UNIT_TOL.get(ops[rot].precision, 1e-12):  # type: ignore[index]
-                self.warnings.append(
-                    f"{self.file}: {f.path}: {ops[rot].op_name} samples are not unit "  # type: ignore[index]
-                    f"quaternions (|q|² off by up to {off:.2g}): the keys are USD's rotations "
-                    "of them, but between keys USD slerps the raw values"
-                )
-            rotation = usd_orient_quat(rotation)
-        return Track(
-            times=np.asarray(times, dtype=np.float64),
-            translate=chan("translate"),
-            rotation=rotation,
-            scale=chan("scale"),
-            pivot=chan("pivot"),
-        )
-
-    def densify(self, f: Any, k: int, times: list[float]) -> list[float]:
-        """Times with extra keys where a rotateX/Y/Z angle moves by 120 degrees or more
-        between two keys, so SLERP (the shortest arc) follows USD's linear angle."""
-        angles = [_value_if_ok(f.ops_at(t)[k]) for t in times]
-        out = [times[0]]
-        for j in range(1, len(times)):
-            a0, a1 = angles[j - 1], angles[j]
-            if a0 is not None and a1 is not None:
-                n = int(abs(a1 - a0) // 120.0) + 1
-                out.extend(times[j - 1] + (times[j] - times[j - 1]) * m / n for m in range(1, n))
-            out.append(times[j])
-        return out
-
-
-_IDENTITY = tuple(tuple(float(i == j) for j in range(4)) for i in range(4))
-#: |q|² - 1 beyond which an authored orient is not a unit quaternion, per precision.
-_UNIT_TOL = {"double": 1e-12, "float": 1e-6, "half": 2e-3}
-
-
-def _authored(op: Any) -> Any:
-    """A USD op's value as authored (the reader's ``authored``, else its ``value``)."""
-    authored = getattr(op, "authored", None)
-    return op.value if authored is None else authored
-
-
-def _value_if_ok(op: Any) -> Any:
-    return op.value if op.status == "ok" else None
-
-
-@dataclass(frozen=True)
-class _NamedOp(Op):
-    """An op written with a comment naming where it comes from."""
-
-    name: str = ""
 
 
 # --------------------------------------------------------------------------------------------
@@ -648,20 +306,20 @@ def _mesh_files(out: Path, fmt: str) -> tuple[Path, Callable[[str], Path]]:
 
 
 def _export_meshes(
-    stage: Any, source: str, plan: dict[str, Path], opts: atomic.WriteOptions, written: list[Path]
+    plan: dict[str, tuple[Path, Out]], opts: atomic.WriteOptions, written: list[Path]
 ) -> None:
-    """Write each USD Mesh prim of ``plan`` (prim path -> file) in its own local space."""
-    from pxr import UsdGeom
+    """Write each planned mesh source (frame path -> (file, frame)) in its frame's space."""
+    from ...mesh.formats import Asset, write_mesh_file
 
-    from ...mesh.formats import Asset, usd_mesh_from_prim, write_mesh_file
-
-    for prim_path, file in plan.items():
-        prim = stage.GetPrimAtPath(prim_path)
-        mesh = usd_mesh_from_prim(UsdGeom.Mesh(prim), Path(source))
-        if mesh is None:
-            raise XformtreeError("a Mesh prim without points", file=source, prim=prim_path)
+    for file, f in plan.values():
+        assert f.mesh is not None
+        meshes = f.mesh.load()
+        if not meshes:
+            raise XformtreeError(f"frame {f.path}: mesh {f.mesh.label} has no points")
+        if len(meshes) == 1:
+            meshes = [meshes[0].replace(name=f.name)]
         file.parent.mkdir(parents=True, exist_ok=True)
-        write_mesh_file(Asset([mesh.replace(name=prim.GetName())]), file, opts=opts)
+        write_mesh_file(Asset(meshes), file, opts=opts)
         written.append(file)
 
 
@@ -675,14 +333,14 @@ def write_yaml(
     opts: atomic.WriteOptions | None = None,
     comment: str | None = None,
 ) -> YamlWriteSummary:
-    """Write ``scene`` as a YAML scene at ``path`` atomically (see :func:`scene_yaml`).
+    """Write ``scene`` (any reader's) as a YAML scene at ``path`` atomically.
 
-    USD scenes (``form == "usd"``): one op per contributing xformOp (its name as a comment),
-    an animated prim as keyframes when its ops have the TRS layout (else an error that
-    suggests ``time``), ``!resetXformStack!`` as a matrix op undoing the parent (static
-    parents only), prims between frames (Scope…) as identity frames so paths are kept, USD
-    instances as prototypes, and each Mesh prim exported, in its own space, to
-    ``<OUT stem>_meshes/<prim path>.<mesh_format>`` (usdc by default: polygons, normals,
+    Frames as :func:`~xformtree.io.yaml.write_frames.frames_out` gives them (one op per
+    contributing op, its name as a comment; animated frames as keyframes when they can be
+    exact, else an error that suggests ``time``; resets as a matrix op undoing the parent;
+    prototypes kept). Mesh sources with a file are referenced relative to the output; those
+    that live in the scene file (USD Mesh prims) are exported, in their frame's space, to
+    ``<OUT stem>_meshes/<frame path>.<mesh_format>`` (usdc by default: polygons, normals,
     UVs and face sets kept). Files written before a failure are removed again.
     """
     opts = opts or atomic.WriteOptions()
@@ -695,44 +353,37 @@ def write_yaml(
         )
     summary = YamlWriteSummary(str(out), frames=len(scene))
     out_dir = out.parent.resolve()
-    is_usd = any(f.form == "usd" for f in scene.frames[:1])
-    plan: dict[str, Path] = {}
-    if is_usd:
-        from ...mesh.formats import format_of
+    frames, protos, warns = frames_out(scene, time, prototypes)
+    summary.warnings.extend(warns)
+    plan: dict[str, tuple[Path, Out]] = {}
+    file_of: Callable[[str], Path] | None = None
 
-        fmt = format_of(f"x.{mesh_format}")
-        if fmt.write is None:
-            raise XformtreeError(f"cannot write {mesh_format} meshes: choose another format")
-        usd = _UsdFrames(scene, time)
-        frames, protos = usd.build()
-        summary.warnings.extend(usd.warnings)
-        _, file_of = _mesh_files(out, fmt.name)
+    def mesh_file(f: Out) -> str | None:
+        nonlocal file_of
+        if f.mesh is None:
+            return None
+        if f.mesh.file is not None:
+            return f.mesh.file
+        if file_of is None:
+            from ...mesh.formats import format_of
 
-        def mesh_file(f: _Out) -> str | None:
-            if f.mesh is None:
-                return None
-            if not f.mesh.startswith(_USD_MESH):
-                return f.mesh
-            prim_path = f.mesh[len(_USD_MESH) :]
-            file = plan.setdefault(prim_path, file_of(prim_path))
-            return str(file.resolve())
+            fmt = format_of(f"x.{mesh_format}")
+            if fmt.write is None:
+                raise XformtreeError(f"cannot write {mesh_format} meshes: choose another format")
+            _, file_of = _mesh_files(out, fmt.name)
+        got = plan.setdefault(f.path, (file_of(f.path), f))
+        return str(got[0].resolve())
 
-    else:
-        frames, protos, mesh_file = _scene_frames(scene, time), dict(prototypes or {}), _file_mesh
     em = _Emitter(frames, out_dir, protos, mesh_file, summary)
     text = em.document(scene.up_axis, scene.meters_per_unit, comment)
     written: list[Path] = []
     try:
         if plan:
-            inputs = {
-                os.path.realpath(layer.realPath)
-                for layer in scene.stage.GetUsedLayers()  # type: ignore[attr-defined]
-                if layer.realPath
-            }
-            for file in plan.values():
+            inputs = {os.path.realpath(p) for p in scene.input_files()}
+            for file, _ in plan.values():
                 if os.path.realpath(file) in inputs:
                     raise XformtreeError(
-                        "a mesh file to export is a layer of the input stage: convert never "
+                        "a mesh file to export is an input of the scene: convert never "
                         "overwrites its input (choose another output name)",
                         file=str(file),
                     )
@@ -740,7 +391,7 @@ def write_yaml(
                     raise XformtreeError(
                         "mesh output exists (use --overwrite to replace it)", file=str(file)
                     )
-            _export_meshes(scene.stage, scene.source or "", plan, opts, written)  # type: ignore[attr-defined]
+            _export_meshes(plan, opts, written)
         atomic.write_bytes(out, text.encode("utf-8"), opts)
     except BaseException:
         for file in written:
