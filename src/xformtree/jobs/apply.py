@@ -43,7 +43,6 @@ refused before anything is written unless ``overwrite`` (or kept with ``skip_exi
 from __future__ import annotations
 
 import os
-import re
 import warnings
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
@@ -55,8 +54,24 @@ from numpy.typing import NDArray
 
 from ..errors import XformtreeError, XformtreeWarning
 from ..io import atomic
-from ..scene.model import Frame, Scene, refuse_missing_meshes
-from ..transform import affine
+from ..scene.model import Scene, refuse_missing_meshes
+from .apply_layout import (
+    USD_FORMATS,
+    WRITABLE_FORMATS,
+    _input_files,
+    _refuse_inputs,
+    _single_path,
+    check_output_args,
+)
+from .apply_meshes import (
+    _bake,
+    _bake_matrices,
+    _check_bakeable,
+    _folder_names,
+    _leaf_names,
+    _Meshes,
+    _to_frame,
+)
 
 if TYPE_CHECKING:
     from ..mesh.formats import Mesh
@@ -71,15 +86,6 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
-
-#: Formats ``apply`` writes (``--to`` and OUT's extension).
-WRITABLE_FORMATS = ("glb", "gltf", "obj", "ply", "stl", "off", "usda", "usdc", "usd")
-#: The USD ones (``keep_hierarchy`` writes only these).
-USD_FORMATS = ("usda", "usdc", "usd")
-#: Side files a format writes beside its main file (main file's stem + this suffix).
-_SIDE_FILES = {"gltf": (".bin",), "obj": (".mtl",)}
-_NAME_BAD = re.compile(r"[^A-Za-z0-9_]")
-_SINGULAR_RTOL = 3 * np.finfo(np.float64).eps  # as bake.check_bakeable
 
 
 @dataclass
@@ -119,253 +125,6 @@ class ApplyReport:
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
-
-
-# --------------------------------------------------------------------------------------------
-# output layout (pure string checks first: the CLI turns their errors into usage errors)
-
-
-def _ext_of(out: str) -> str | None:
-    """OUT's extension when it names a file (no trailing separator), lowercase, no dot."""
-    if out.endswith(("/", os.sep)):
-        return None
-    suffix = Path(out).suffix.lower().lstrip(".")
-    return suffix or None
-
-
-def check_output_args(
-    out: str | os.PathLike[str], *, merge: bool, to: str | None, keep_hierarchy: bool
-) -> tuple[bool, str | None]:
-    """Validate OUT against the flags, from the strings alone; returns (OUT is one file,
-    the single file's format or None for the folder layout's per-mesh formats).
-
-    XformtreeError for: an unknown ``to``; OUT named like a mesh file without ``merge`` or
-    ``keep_hierarchy``; ``to`` disagreeing with OUT's extension; one file with no format
-    (neither ``to`` nor an extension); ``keep_hierarchy`` with a format that is not USD.
-    """
-    out_s = os.fspath(out)
-    if to is not None:
-        to = to.lower().lstrip(".")
-        if to not in WRITABLE_FORMATS:
-            raise XformtreeError(
-                f"unknown output format {to!r}: expected one of {', '.join(WRITABLE_FORMATS)}"
-            )
-    ext = _ext_of(out_s)
-    single = merge or keep_hierarchy
-    if not single:
-        if ext in WRITABLE_FORMATS:
-            raise XformtreeError(
-                f"OUT {out_s!r} is named like a .{ext} file, but without --merge apply writes "
-                "a folder of files (one per mesh): add --merge to write one file, or give a "
-                "folder",
-                file=out_s,
-            )
-        return False, to
-    fmt = to
-    if ext in WRITABLE_FORMATS:
-        if to is not None and to != ext:
-            raise XformtreeError(
-                f"--to {to} disagrees with OUT's extension .{ext}: give one of them",
-                file=out_s,
-            )
-        fmt = ext
-    elif ext in ("usdz", "yaml", "yml"):  # scene or mesh files apply cannot write
-        raise XformtreeError(
-            f"cannot write .{ext}: expected one of {', '.join('.' + e for e in WRITABLE_FORMATS)}",
-            file=out_s,
-        )
-    if fmt is None:
-        raise XformtreeError(
-            "one output file needs a format: give --to, or an OUT file name with one of "
-            f"the extensions {', '.join('.' + e for e in WRITABLE_FORMATS)}",
-            file=out_s,
-        )
-    if keep_hierarchy and fmt not in USD_FORMATS:
-        raise XformtreeError(
-            f"--keep-hierarchy writes a USD file (the frames as prims with xformOps): "
-            f"expected {', '.join('.' + e for e in USD_FORMATS)}, got {fmt}",
-            file=out_s,
-        )
-    return True, fmt
-
-
-def _single_path(out: str, fmt: str, scene_source: str | None) -> Path:
-    """The one output file: OUT itself when it carries the format's extension (and is not
-    a folder), else ``OUT/<scene stem>.<fmt>``."""
-    p = Path(out)
-    if _ext_of(out) == fmt and not p.is_dir():
-        return p
-    stem = Path(scene_source).stem if scene_source else "scene"
-    return p / f"{stem or 'scene'}.{fmt}"
-
-
-# --------------------------------------------------------------------------------------------
-# inputs
-
-
-def _file_id(path: str | os.PathLike[str]) -> tuple[int, int] | None:
-    try:
-        st = os.stat(path)
-    except OSError:
-        return None
-    return (st.st_dev, st.st_ino)
-
-
-def _input_files(scene: Scene) -> dict[tuple[int, int], str]:
-    """(device, inode) -> name of every file the scene was read from
-    (``Scene.input_files()``: the scene file, its mesh files, USD layers…) and the side
-    files beside its mesh files (.mtl, .bin)."""
-    names = scene.input_files()
-    for m in list(names[1:]):
-        stem = Path(m).with_suffix("")
-        names += [f"{stem}.mtl", f"{stem}.bin"]
-    ids: dict[tuple[int, int], str] = {}
-    for n in names:
-        fid = _file_id(n)
-        if fid is not None:
-            ids.setdefault(fid, n)
-    return ids
-
-
-def _refuse_inputs(outputs: Sequence[tuple[Path, str]], inputs: dict[tuple[int, int], str]) -> None:
-    for out, fmt in outputs:
-        for p in [out] + [out.with_suffix(s) for s in _SIDE_FILES.get(fmt, ())]:
-            fid = _file_id(p)
-            if fid is not None and fid in inputs:
-                raise XformtreeError(
-                    f"this output is the input {inputs[fid]}: apply never overwrites its "
-                    "inputs (choose another output)",
-                    file=str(p),
-                )
-
-
-def _frame_error(scene: Scene, frame: Frame, message: str) -> XformtreeError:
-    """An error located at the frame: its YAML entry, or its prim in the USD file."""
-    if frame.source is not None:
-        file, line, col = frame.source
-        return XformtreeError(f"frame {frame.path}: {message}", file=file, line=line, col=col)
-    return XformtreeError(message, file=scene.source, prim=frame.path)
-
-
-class _Meshes:
-    """Reads each frame's meshes (in the frame's local space) through its mesh source,
-    each source once."""
-
-    def __init__(self, scene: Scene, time: float | None) -> None:
-        self.scene = scene
-        self.time = time
-        self.loaded: dict[int, list[Mesh]] = {}
-
-    def native_format(self, frame: Frame) -> str:
-        """The format a mesh is written in without ``to``: its file's, else the scene
-        file's (``.usdz``, which cannot be written, and others as usdc)."""
-        assert frame.mesh is not None
-        src = frame.mesh.file or self.scene.source
-        ext = Path(src or "").suffix.lower().lstrip(".")
-        return ext if ext in WRITABLE_FORMATS else "usdc"
-
-    def meshes(self, frame: Frame) -> list[Mesh]:
-        src = frame.mesh
-        assert src is not None
-        got = self.loaded.get(id(src))
-        if got is None:
-            if not src.exists():
-                raise _frame_error(
-                    self.scene, frame, f"mesh not found: {src.label} (apply needs it)"
-                )
-            got = self.loaded[id(src)] = src.load(self.time)
-        return got
-
-
-# --------------------------------------------------------------------------------------------
-# mesh names
-
-
-def _leaf_name(name: str) -> str:
-    leaf = name.strip("/").rsplit("/", 1)[-1]
-    out = _NAME_BAD.sub("_", leaf) or "mesh"
-    return f"_{out}" if out[0].isdigit() else out
-
-
-def _free(base: str, taken: set[str]) -> str:
-    name, k = base, 0
-    while name in taken:
-        k += 1
-        name = f"{base}_{k}"
-    taken.add(name)
-    return name
-
-
-def _folder_names(path: str, meshes: Sequence[Mesh]) -> list[str]:
-    """Names of a frame's meshes in its own file: its path; several meshes below it."""
-    if len(meshes) == 1:
-        return [path]
-    taken: set[str] = set()
-    return [f"{path}/{_free(_leaf_name(m.name), taken)}" for m in meshes]
-
-
-def _leaf_names(scene: Scene, index: int, meshes: Sequence[Mesh]) -> list[str]:
-    """Prim paths of a frame's meshes in a merged or hierarchy USD file (gprims as leaves:
-    see the module docstring)."""
-    path = scene.frames[index].path
-    kids = scene.children(index)
-    if len(meshes) == 1 and not kids:
-        return [path] * len(meshes)
-    taken = {scene.frames[k].name for k in kids}
-    if len(meshes) == 1:
-        return [f"{path}/{_free('mesh', taken)}"]
-    return [f"{path}/{_free(_leaf_name(m.name), taken)}" for m in meshes]
-
-
-# --------------------------------------------------------------------------------------------
-# matrices
-
-
-def _bake_matrices(scene: Scene, time: float | None, frame: str | None) -> Array:
-    """The matrix every frame's meshes are baked with (N, 4, 4): W, or W_F⁻¹·W."""
-    world = scene.world(time)
-    if frame is None:
-        return world
-    return _to_frame(scene, world, frame) @ world
-
-
-def _to_frame(scene: Scene, world: Array, frame: str) -> Array:
-    """W_F⁻¹ (4, 4); XformtreeError if frame F is unknown or its world matrix singular."""
-    f = scene.index(frame)
-    try:
-        return affine.invert(world[f])
-    except XformtreeError:
-        raise XformtreeError(
-            f"frame {scene.frames[f].path}: its world matrix is singular, so the meshes "
-            "cannot be expressed in it",
-            file=scene.source,
-        ) from None
-
-
-def _check_bakeable(scene: Scene, indices: Sequence[int], mats: Array) -> None:
-    """Before anything is written: every matrix a mesh is baked with must be invertible
-    (normals and winding need the inverse); XformtreeError located at the first that is not."""
-    idx = np.asarray(indices, dtype=np.int64)
-    sv = np.linalg.svd(mats[idx, :3, :3], compute_uv=False)  # (k, 3), descending
-    bad = np.flatnonzero(~(sv[:, -1] > _SINGULAR_RTOL * sv[:, 0]))
-    if bad.size:
-        frame = scene.frames[int(idx[bad[0]])]
-        more = f" (and {bad.size - 1} more)" if bad.size > 1 else ""
-        raise _frame_error(
-            scene,
-            frame,
-            f"the matrix its meshes are baked with is singular (a zero scale?){more}: "
-            "normals and winding need its inverse",
-        )
-
-
-def _bake(scene: Scene, frame: Frame, meshes: Sequence[Mesh], matrix: Array) -> list[Mesh]:
-    from ..mesh.bake import bake
-
-    try:
-        return [bake(m, matrix) for m in meshes]
-    except XformtreeError as e:
-        raise _frame_error(scene, frame, e.message) from None
 
 
 # --------------------------------------------------------------------------------------------

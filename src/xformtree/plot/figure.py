@@ -27,9 +27,8 @@ from __future__ import annotations
 
 import math
 import os
-import re
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -37,9 +36,20 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import XformtreeError
+from .camera import (
+    _MAX_ANIMATION_FRAMES,
+    _MAX_SIZE,
+    VIEWS,
+    Camera,
+    camera_rotation,
+    fit_camera,
+    parse_size,
+    parse_times,
+    parse_view,
+)
+from .content import _axes_length, _Content, _content, _Geometry, _geometry, auto_axes_length
 
 if TYPE_CHECKING:
-    from ..mesh.formats import Mesh
     from ..scene.model import Scene
 
 __all__ = [
@@ -61,14 +71,6 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
-#: Named views: (azimuth, elevation) in degrees, about the scene's up axis.
-VIEWS: dict[str, tuple[float, float]] = {
-    "iso": (-45.0, math.degrees(math.atan(1 / math.sqrt(2)))),  # 35.264°: true isometric
-    "front": (-90.0, 0.0),
-    "top": (-90.0, 90.0),
-    "side": (0.0, 0.0),
-}
-#: Picture formats by extension (GIF only with animation).
 FORMATS = ("png", "svg")
 MESH_MODES = ("wire", "solid", "none")
 #: x, y, z axis colours (RGB in [0, 1]).
@@ -76,322 +78,12 @@ AXIS_COLORS = ((0.84, 0.10, 0.11), (0.10, 0.63, 0.17), (0.12, 0.35, 0.90))
 _PARENT_COLOR = (0.45, 0.45, 0.45)
 _WIRE_COLOR = (0.55, 0.58, 0.62)
 _SOLID_COLOR = np.array([0.72, 0.76, 0.82])
-_MAX_SIZE = 8000
 #: Frames beyond which names are not drawn (they would cover the picture).
 MAX_LABELS = 400
 _DENSE = 300  # frames beyond which triads are drawn thinner
 _LABEL_PT = 8.0  # label font size, points
 _PT = 72.0 / 100  # points per pixel at the pictures' 100 dpi
-_MAX_ANIMATION_FRAMES = 2000
 _DPI = 100
-
-# World -> display coordinates (east, north, up), right-handed, up = display z.
-_TO_DISPLAY = {
-    "Z": np.eye(3),
-    # Y up: east = X, north = -Z, up = Y (front viewer at +Z, as Y-up tools put it).
-    "Y": np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]),
-}
-
-
-# --------------------------------------------------------------------------------------------
-# parsing
-
-
-def parse_view(text: str) -> tuple[float, float]:
-    """(azimuth, elevation) in degrees of a view: a name of :data:`VIEWS` or ``AZ,EL``."""
-    key = text.strip().lower()
-    if key in VIEWS:
-        return VIEWS[key]
-    parts = key.split(",")
-    if len(parts) == 2:
-        try:
-            az, el = float(parts[0]), float(parts[1])
-        except ValueError:
-            pass
-        else:
-            if math.isfinite(az) and math.isfinite(el) and -90.0 <= el <= 90.0:
-                return az, el
-            raise XformtreeError(
-                f"view {text!r}: expected a finite azimuth and an elevation in [-90, 90]"
-            )
-    raise XformtreeError(
-        f"unknown view {text!r}: expected {', '.join(VIEWS)} or AZ,EL (degrees, e.g. -60,30)"
-    )
-
-
-def parse_size(text: str) -> tuple[int, int]:
-    """``WxH`` in pixels -> (W, H); each between 16 and 8000."""
-    m = re.fullmatch(r"\s*(\d+)\s*[xX×]\s*(\d+)\s*", text)
-    if m is None:
-        raise XformtreeError(f"size {text!r}: expected WxH in pixels, e.g. 800x600")
-    w, h = int(m[1]), int(m[2])
-    if not (16 <= w <= _MAX_SIZE and 16 <= h <= _MAX_SIZE):
-        raise XformtreeError(f"size {text!r}: width and height must be 16 … {_MAX_SIZE} pixels")
-    return w, h
-
-
-def parse_times(text: str) -> Array:
-    """``A:B:STEP`` -> the times A, A+STEP, … up to B included (within 1e-9 of a step)."""
-    parts = text.split(":")
-    try:
-        if len(parts) != 3:
-            raise ValueError
-        a, b, step = (float(p) for p in parts)
-    except ValueError:
-        raise XformtreeError(f"times {text!r}: expected A:B:STEP, e.g. 0:360:10") from None
-    if not all(math.isfinite(v) for v in (a, b, step)):
-        raise XformtreeError(f"times {text!r}: expected finite numbers")
-    if step <= 0 or b < a:
-        raise XformtreeError(f"times {text!r}: expected A <= B and STEP > 0")
-    n = math.floor((b - a) / step + 1e-9) + 1
-    if n > _MAX_ANIMATION_FRAMES:
-        raise XformtreeError(
-            f"times {text!r}: {n} pictures; at most {_MAX_ANIMATION_FRAMES} (use a larger STEP)"
-        )
-    return a + step * np.arange(n, dtype=np.float64)
-
-
-# --------------------------------------------------------------------------------------------
-# the camera
-
-
-def camera_rotation(azimuth: float, elevation: float, up_axis: str = "Y") -> Array:
-    """(3, 3) world -> camera rotation; its rows are the screen's right, the screen's up and
-    the direction towards the viewer, in world coordinates. Degrees, see the module doc."""
-    if up_axis not in _TO_DISPLAY:
-        raise XformtreeError(f"up axis {up_axis!r}: expected Y or Z")
-    az, el = math.radians(azimuth), math.radians(elevation)
-    toward = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
-    right = np.array([-math.sin(az), math.cos(az), 0.0])
-    up = np.cross(toward, right)
-    return np.stack([right, up, toward]) @ _TO_DISPLAY[up_axis]
-
-
-@dataclass(frozen=True)
-class Camera:
-    """An orthographic camera fitted to a picture of ``size`` (W, H) pixels.
-
-    ``rotation`` (3, 3) maps world coordinates to camera coordinates (x right, y up, z
-    towards the viewer); ``xlim``/``ylim`` are the camera x and y at the picture's edges,
-    with equal pixels per unit on both axes.
-    """
-
-    rotation: Array
-    xlim: tuple[float, float]
-    ylim: tuple[float, float]
-    size: tuple[int, int]
-
-    @property
-    def pixels_per_unit(self) -> float:
-        return self.size[0] / (self.xlim[1] - self.xlim[0])
-
-    def view(self, points: ArrayLike) -> Array:
-        """(N, 3) camera coordinates of (N, 3) world points (z: larger is nearer)."""
-        return np.asarray(points, dtype=np.float64).reshape(-1, 3) @ self.rotation.T
-
-    def project(self, points: ArrayLike) -> Array:
-        """(N, 2) pixel coordinates (column, row) of (N, 3) world points, measured from the
-        image's top-left corner (pixel (i, j) covers [i, i+1) x [j, j+1))."""
-        v = self.view(points)
-        w, h = self.size
-        col = (v[:, 0] - self.xlim[0]) / (self.xlim[1] - self.xlim[0]) * w
-        row = (self.ylim[1] - v[:, 1]) / (self.ylim[1] - self.ylim[0]) * h
-        return np.stack([col, row], axis=1)
-
-
-def fit_camera(
-    rotation: ArrayLike, points: ArrayLike, size: tuple[int, int], margin: float = 0.1
-) -> Camera:
-    """The camera with this rotation that shows every one of ``points`` (N, 3), centred,
-    with ``margin`` (a fraction of the picture) left free on each side."""
-    rot = np.asarray(rotation, dtype=np.float64)
-    v = np.asarray(points, dtype=np.float64).reshape(-1, 3) @ rot.T
-    lo, hi = (v[:, :2].min(axis=0), v[:, :2].max(axis=0)) if len(v) else (np.zeros(2),) * 2
-    centre = (lo + hi) / 2
-    extent = np.maximum(hi - lo, 1e-9)
-    w, h = size
-    inner = 1.0 - 2.0 * margin
-    units_per_pixel = max(extent[0] / (w * inner), extent[1] / (h * inner))
-    if not (math.isfinite(units_per_pixel) and units_per_pixel > 0):
-        units_per_pixel = 1.0 / min(w, h)
-    half_w, half_h = w * units_per_pixel / 2, h * units_per_pixel / 2
-    return Camera(
-        rot,
-        (float(centre[0] - half_w), float(centre[0] + half_w)),
-        (float(centre[1] - half_h), float(centre[1] + half_h)),
-        (int(w), int(h)),
-    )
-
-
-# --------------------------------------------------------------------------------------------
-# content: what is drawn, gathered once per picture or animation
-
-
-@dataclass
-class _MeshData:
-    vertices: Array  # (V, 3) local
-    edges: NDArray[np.int64]  # (E, 2) unique polygon edges
-    triangles: NDArray[np.int64]  # (T, 3)
-    corners: Array  # (8, 3) local bounding box
-
-
-@dataclass
-class _Content:
-    scene: Any
-    shown: NDArray[np.int64]  # frame indices drawn
-    names: list[str]
-    lines: NDArray[np.int64]  # (K, 2): (child, parent) frame indices, both shown
-    meshes: list[tuple[int, _MeshData]] = field(default_factory=list)  # (frame index, mesh)
-
-
-def _polygon_edges(face_counts: NDArray[np.int64], face_indices: NDArray[np.int64]) -> Any:
-    """(E, 2) unique undirected edges of polygons (each face's consecutive corners)."""
-    counts = np.asarray(face_counts, dtype=np.int64)
-    idx = np.asarray(face_indices, dtype=np.int64)
-    if idx.size == 0:
-        return np.zeros((0, 2), dtype=np.int64)
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    face = np.repeat(np.arange(len(counts)), counts)
-    pos = np.arange(idx.size)
-    first = starts[face]
-    nxt = first + (pos - first + 1) % counts[face]
-    edges = np.sort(np.stack([idx[pos], idx[nxt]], axis=1), axis=1)
-    edges = edges[edges[:, 0] != edges[:, 1]]
-    return np.unique(edges, axis=0)
-
-
-def _mesh_data(mesh: Mesh) -> _MeshData:
-    v = np.asarray(mesh.vertices, dtype=np.float64)
-    lo, hi = v.min(axis=0), v.max(axis=0)
-    corners = np.array(
-        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
-    )
-    tri = mesh.triangles() if mesh.n_faces else np.zeros((0, 3), dtype=np.int64)
-    return _MeshData(v, _polygon_edges(mesh.face_counts, mesh.face_indices), tri, corners)
-
-
-def _merge(datas: Sequence[_MeshData]) -> _MeshData | None:
-    datas = [d for d in datas if len(d.vertices)]
-    if not datas:
-        return None
-    if len(datas) == 1:
-        return datas[0]
-    offsets = np.cumsum([0] + [len(d.vertices) for d in datas[:-1]])
-    verts = np.concatenate([d.vertices for d in datas])
-    return _MeshData(
-        verts,
-        np.concatenate([d.edges + o for d, o in zip(datas, offsets, strict=True)]),
-        np.concatenate([d.triangles + o for d, o in zip(datas, offsets, strict=True)]),
-        np.concatenate([d.corners for d in datas]),
-    )
-
-
-def _missing_mesh_error(scene: Scene, index: int, path: str) -> XformtreeError:
-    frame = scene.frames[index]
-    for f in scene.findings:
-        if f.code == "missing-mesh" and (f.frame in (None, frame.path)) and path in f.message:
-            return XformtreeError(
-                f"{f.message} (plot draws meshes; --meshes none draws the frames only)",
-                file=f.file,
-                line=f.line,
-                col=f.col,
-            )
-    src = frame.source
-    return XformtreeError(
-        f"frame {frame.path}: mesh file not found: {path} (plot draws meshes; --meshes none "
-        "draws the frames only)",
-        file=src[0] if src else None,
-        line=src[1] if src else None,
-        col=src[2] if src else None,
-    )
-
-
-def _content(scene: Scene, frames: Sequence[str] | None, meshes: str) -> _Content:
-    n = len(scene)
-    if n == 0:
-        raise XformtreeError("the scene has no frames: nothing to plot", file=scene.source)
-    shown = scene.select(list(frames)) if frames else np.arange(n, dtype=np.int64)
-    mask = np.zeros(n, dtype=bool)
-    mask[shown] = True
-    parents = np.asarray(scene.parents, dtype=np.int64)
-    child = shown[parents[shown] >= 0]
-    child = child[mask[parents[child]]]
-    content = _Content(
-        scene,
-        shown,
-        [scene.frames[i].name for i in shown.tolist()],
-        np.stack([child, parents[child]], axis=1),
-    )
-    if meshes == "none":
-        return content
-    loaded: dict[int, _MeshData | None] = {}
-    for i in shown.tolist():
-        src = scene.frames[i].mesh
-        if src is None:
-            continue
-        if id(src) not in loaded:
-            if not src.exists():
-                raise _missing_mesh_error(scene, i, src.label)
-            loaded[id(src)] = _merge([_mesh_data(m) for m in src.load()])
-        data = loaded[id(src)]
-        if data is not None:
-            content.meshes.append((i, data))
-    return content
-
-
-@dataclass
-class _Geometry:
-    origins: Array  # (S, 3) shown frames
-    axes: Array  # (S, 3, 3): [frame, axis, xyz] unit directions (zero for a null column)
-    meshes: list[tuple[Array, _MeshData]]  # (world vertices, mesh)
-    corners: Array  # (K, 3) world bounding-box corners of the meshes
-
-
-def _geometry(content: _Content, time: float | None, *, with_meshes: bool = True) -> _Geometry:
-    world = np.asarray(content.scene.world(time))
-    w = world[content.shown]
-    origins = w[:, :3, 3].copy()
-    cols = np.swapaxes(w[:, :3, :3], 1, 2)  # [frame, axis, xyz]: the columns
-    norms = np.linalg.norm(cols, axis=2, keepdims=True)
-    axes = np.divide(cols, norms, out=np.zeros_like(cols), where=norms > 1e-300)
-    meshes: list[tuple[Array, _MeshData]] = []
-    corners: list[Array] = []
-    for i, data in content.meshes:
-        m = world[i]
-        if with_meshes:
-            meshes.append((data.vertices @ m[:3, :3].T + m[:3, 3], data))
-        corners.append(data.corners @ m[:3, :3].T + m[:3, 3])
-    return _Geometry(
-        origins, axes, meshes, np.concatenate(corners) if corners else np.zeros((0, 3))
-    )
-
-
-def auto_axes_length(
-    scene: Scene, time: float | None = None, frames: Sequence[str] | None = None
-) -> float:
-    """The default triad length: 6% of the diagonal of the box around the frame origins and
-    mesh boxes, at most half the median distance from a frame to its parent and at most
-    0.35·diagonal/∛N for N frames (dense scenes get shorter triads); 1 when all of these
-    are zero (one frame and no mesh)."""
-    content = _content(scene, frames, "wire")
-    return _axes_length([_geometry(content, time)], content)
-
-
-def _axes_length(geoms: Sequence[_Geometry], content: _Content) -> float:
-    pts = np.concatenate([np.concatenate([g.origins, g.corners]) for g in geoms])
-    diag = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
-    caps = [0.06 * diag, 0.35 * diag / len(content.shown) ** (1 / 3)]
-    if len(content.lines):
-        pos = np.full(len(content.scene), -1, dtype=np.int64)
-        pos[content.shown] = np.arange(len(content.shown))
-        a, b = pos[content.lines[:, 0]], pos[content.lines[:, 1]]
-        d = np.concatenate([np.linalg.norm(g.origins[a] - g.origins[b], axis=1) for g in geoms])
-        d = d[d > 1e-12]
-        if len(d):
-            caps.append(0.5 * float(np.median(d)))
-    caps = [c for c in caps if c > 0 and math.isfinite(c)]
-    return min(caps) if caps else 1.0
-
 
 # --------------------------------------------------------------------------------------------
 # drawing
