@@ -38,6 +38,8 @@ import numpy as np  # noqa: E402
 from pxr import Gf, Sdf, Usd, UsdGeom  # noqa: E402
 
 from xformtree.io.usd import read as usdscene  # noqa: E402
+from xformtree.io.usd.diagnostics import diagnostics  # noqa: E402
+from xformtree.io.usd.layout import from_gf  # noqa: E402
 
 ROOTS = 8
 OP_ORDER = ["xformOp:translate", "xformOp:rotateXYZ", "xformOp:scale"]
@@ -123,11 +125,11 @@ def breakdown(path: Path) -> dict[str, float]:
     out["open"] = time.perf_counter() - t0
     with usdscene._gc_paused():
         t0 = time.perf_counter()
-        with usdscene._diagnostics(str(path)):
+        with diagnostics(str(path)):
             paths, parents, prims, types, mats, resets = usdscene._traverse(stage)
         out["traversal (pxr calls per prim)"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        local = usdscene._from_gf(mats)
+        local = from_gf(mats)
         out["GfMatrix4d -> numpy, transpose"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         scene = usdscene.UsdScene.from_arrays(paths, parents, local)

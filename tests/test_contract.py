@@ -19,8 +19,9 @@ from click.testing import CliRunner
 import xformtree
 from xformtree.errors import XformtreeError
 from xformtree.io.registry import register_reader
+from xformtree.mesh.sources import FileMeshSource
 from xformtree.scene.model import Frame, Scene
-from xformtree.scene.sources import FileMeshSource, MeshSource
+from xformtree.scene.sources import MeshSource
 from xformtree.transform.ops import Op, ops_matrix
 
 # --------------------------------------------------------------------------------------------

@@ -30,7 +30,6 @@ from .trimesh_io import write_obj as _write_obj
 from .trimesh_io import write_off as _write_off
 from .trimesh_io import write_ply as _write_ply
 from .trimesh_io import write_stl as _write_stl
-from .usd_mesh import read_usd as _read_usd
 from .usd_mesh import usd_mesh_from_prim
 from .usd_mesh import write_usd as _write_usd
 
@@ -131,6 +130,12 @@ def write_mesh_file(
         raise XformtreeError("nothing to write: no mesh", file=str(p))
     with _quiet():
         f.write(asset, p, opts)
+
+
+def _read_usd(path: Path) -> Asset:
+    from ..io.usd.mesh_file import read_usd_meshes  # the stage through the scene reader
+
+    return read_usd_meshes(path)
 
 
 def _trimesh_reader(fmt: str) -> Callable[[Path], Asset]:

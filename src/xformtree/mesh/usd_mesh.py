@@ -2,10 +2,9 @@
 
 Read: points, polygons, ``normals`` / ``primvars:normals``, ``primvars:st`` UVs,
 ``primvars:displayColor`` (+ ``displayOpacity``), face GeomSubsets (the face groups),
-``subdivisionScheme``; ``leftHanded`` meshes are flipped to right-handed. A stage read as
-a mesh file has its meshes in world space: the USD scene reader's world matrices (one
-composition for every command). Written meshes keep their prim paths (Xform prims above
-them).
+``subdivisionScheme``; ``leftHanded`` meshes are flipped to right-handed (a stage read as
+a mesh file: :mod:`xformtree.io.usd.mesh_file`). Written meshes keep their prim paths (Xform
+prims above them).
 """
 
 from __future__ import annotations
@@ -21,9 +20,9 @@ from numpy.typing import NDArray
 
 from ..errors import XformtreeError, XformtreeWarning
 from ..io import atomic
-from .model import INTERPOLATIONS, Asset, Mesh, _float, _ints, _is_identity
+from .model import INTERPOLATIONS, Asset, Mesh, _float, _ints
 
-__all__ = ["read_usd", "usd_mesh_from_prim", "write_usd"]
+__all__ = ["usd_mesh_from_prim", "write_usd"]
 
 Array = NDArray[np.float64]
 
@@ -59,32 +58,6 @@ def _primvar(api: Any, name: str) -> tuple[Array | None, str]:
         return None, "vertex"
     interp = str(pv.GetInterpolation())
     return np.asarray(value, dtype=np.float64), ("vertex" if interp == "varying" else interp)
-
-
-def read_usd(path: Path) -> Asset:
-    """Every UsdGeom.Mesh of a stage, in world space at the default time: each prim's
-    mesh baked with its frame's world matrix, composed as for every scene
-    (:func:`xformtree.io.usd.read.load_usd_scene`)."""
-    from ..io.usd.read import load_usd_scene
-    from .bake import bake
-
-    scene = load_usd_scene(path)
-    world = scene.world()
-    meshes: list[Mesh] = []
-    for i, frame in enumerate(scene.frames):
-        if frame.mesh is None:
-            continue
-        for mesh in frame.mesh.load():
-            if not _is_identity(world[i]):
-                try:
-                    mesh = bake(mesh, world[i])
-                except XformtreeError as e:
-                    raise XformtreeError(e.message, file=str(path), prim=mesh.name) from None
-            meshes.append(mesh)
-    stage = scene.stage
-    up = scene.up_axis if stage.HasAuthoredMetadata("upAxis") else None
-    mpu = scene.meters_per_unit if stage.HasAuthoredMetadata("metersPerUnit") else None
-    return Asset(meshes, up_axis=up, meters_per_unit=mpu)
 
 
 def _attr_value(attr: Any) -> Any:

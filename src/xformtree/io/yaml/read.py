@@ -37,10 +37,10 @@ from typing import Any
 import numpy as np
 
 from ...errors import XformtreeError
+from ...mesh.sources import FileMeshSource
 from ...rotation.axis_angle import quat_from_axis_angle
 from ...rotation.euler import parse_seq, quat_from_euler
 from ...scene.model import Finding, Frame, Scene, _LazyFrame
-from ...scene.sources import FileMeshSource
 from ...transform.keyframes import Track
 from ...transform.ops import (
     KINDS,
