@@ -17,7 +17,7 @@ import pytest
 from click.testing import CliRunner
 
 import xformtree
-from xformtree.errors import XformtreeError
+from xformtree.errors import XformtreeError, XformtreeWarning
 from xformtree.io.registry import register_reader
 from xformtree.mesh.sources import FileMeshSource
 from xformtree.scene.model import Frame, Scene
@@ -209,3 +209,75 @@ def test_many_double_stars_on_a_deep_chain_are_fast() -> None:
         i for i, p in enumerate(paths) if _reference_match("/**/n/**/n/**/n/**/n/**/n/**", p)
     ]
     assert hits == list(range(4, depth))  # five n segments at least
+
+
+# --------------------------------------------------------------------------------------------
+# the USD reader fills the same contract
+
+
+def test_usd_scene_fills_the_contract(tmp_path: Path) -> None:
+    pytest.importorskip("pxr")
+    from pxr import Usd, UsdGeom
+
+    sub = """#usda 1.0
+
+def Xform "extra"
+{
+    double3 xformOp:translate = (0, 0, 5)
+    uniform token[] xformOpOrder = ["xformOp:translate"]
+}
+"""
+    root = """#usda 1.0
+(
+    subLayers = [@./sub.usda@]
+    timeCodesPerSecond = 30
+    upAxis = "Z"
+    metersPerUnit = 1
+)
+
+def Xform "arm"
+{
+    double3 xformOp:translate.timeSamples = {0: (1, 0, 0), 10: (3, 0, 0)}
+    uniform token[] xformOpOrder = ["xformOp:translate"]
+
+    def Mesh "tri"
+    {
+        point3f[] points = [(0, 0, 0), (1, 0, 0), (0, 2, 0)]
+        int[] faceVertexCounts = [3]
+        int[] faceVertexIndices = [0, 1, 2]
+        double3 xformOp:translate = (0, 1, 0)
+        uniform token[] xformOpOrder = ["!resetXformStack!", "xformOp:translate"]
+    }
+}
+"""
+    (tmp_path / "sub.usda").write_text(sub)
+    (tmp_path / "root.usda").write_text(root)
+    scene = xformtree.load(tmp_path / "root.usda")
+    assert scene.format == "usd" and scene.up_axis == "Z"
+    assert scene.time_unit == "time codes" and scene.time_codes_per_second == 30.0
+    assert "30 per second" in scene.time_note
+    inputs = {os.path.realpath(p) for p in scene.input_files()}
+    assert inputs == {str((tmp_path / n).resolve()) for n in ("root.usda", "sub.usda")}
+    tri = scene.frames[scene.index("/arm/tri")]
+    src = tri.mesh
+    assert isinstance(src, MeshSource)
+    assert (src.label, src.file, src.exists()) == ("prim /arm/tri", None, True)
+    (mesh,) = src.load()
+    np.testing.assert_allclose(mesh.vertices, TRI)  # the prim's own space, as authored
+    assert [op.resets for op in tri.ops] == [True, False]
+    assert [op.contributes for op in tri.ops] == [False, True]
+    arm = scene.frames[scene.index("/arm")]
+    assert [op.contributes for op in arm.ops] == [False]  # no value at the default time
+    assert arm.animated and not tri.animated
+    with pytest.warns(XformtreeWarning, match="only time samples"):
+        track = arm.keyframes()
+    assert track is not None
+    np.testing.assert_allclose(track.times, [0, 10])
+    np.testing.assert_allclose(track.translate, [[1, 0, 0], [3, 0, 0]])
+    # worlds at time 5 from the contract equal USD's own composition
+    stage = Usd.Stage.Open(str(tmp_path / "root.usda"))
+    cache = UsdGeom.XformCache(5.0)
+    for path in ("/arm", "/arm/tri"):
+        want = np.array(cache.GetLocalToWorldTransform(stage.GetPrimAtPath(path))).T
+        np.testing.assert_allclose(scene.world_of(path, 5.0), want, atol=1e-12)
+    np.testing.assert_allclose(scene.world_of("/arm", 5.0)[:3, 3], [2, 0, 0])  # halfway
