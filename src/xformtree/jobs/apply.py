@@ -385,8 +385,8 @@ def _write_hierarchy(
                     order = ["!resetXformStack!"] if reset[i] else []
                     if not np.array_equal(local[i], eye):
                         order.append("xformOp:transform")
-                    # a USD pass-through prim (Scope…) stays one unless it needs ops now
-                    kind = "Scope" if not (order or getattr(f, "xformable", True)) else "Xform"
+                    # a pass-through frame (a USD Scope) stays one unless it needs ops now
+                    kind = "Scope" if not (order or f.xformable) else "Xform"
                     spec = _frame_spec(layer, f.path, kind)
                     if "xformOp:transform" in order:
                         attr = Sdf.AttributeSpec(spec, "xformOp:transform", matrix_t)

@@ -89,6 +89,10 @@ class Frame:
     form: str = "trs"
     note: str | None = None
 
+    #: False for a grouping node that cannot carry a transform of its own (USD's Scope):
+    #: writers keep it one when its local is the identity.
+    xformable = True
+
     def ops_at(self, time: float | None) -> list[Op]:
         """The ops with their values at ``time`` (static ops: ``ops``)."""
         return self.ops
