@@ -259,7 +259,10 @@ class _Writer:
                 )
             meshes = src.load(self.time)
             if not meshes:
-                raise XformtreeError(f"frame {f.path}: mesh {src.label} has no points")
+                file, line, col = f.source or (None, None, None)
+                raise XformtreeError(
+                    f"frame {f.path}: mesh {src.label} has no points", file=file, line=line, col=col
+                )
             name = Path(src.file).stem if src.file else f.name
             mesh = self.mesh_cache[id(src)] = merge_meshes(meshes, name)
         return mesh

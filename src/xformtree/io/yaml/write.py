@@ -285,7 +285,11 @@ def scene_yaml(
 
     def mesh_file(f: Out) -> str | None:
         if f.mesh is not None and f.mesh.file is None:
-            raise XformtreeError(f"frame {f.path}: its mesh {f.mesh.label} needs exporting")
+            raise XformtreeError(
+                f"its mesh {f.mesh.label} lives in the scene file: write_yaml exports it",
+                file=scene.source,
+                prim=f.path,
+            )
         return None if f.mesh is None else f.mesh.file
 
     em = _Emitter(frames, Path(out_dir), protos, mesh_file, summary)
@@ -306,7 +310,10 @@ def _mesh_files(out: Path, fmt: str) -> tuple[Path, Callable[[str], Path]]:
 
 
 def _export_meshes(
-    plan: dict[str, tuple[Path, Out]], opts: atomic.WriteOptions, written: list[Path]
+    plan: dict[str, tuple[Path, Out]],
+    opts: atomic.WriteOptions,
+    written: list[Path],
+    source: str | None,
 ) -> None:
     """Write each planned mesh source (frame path -> (file, frame)) in its frame's space."""
     from ...mesh.formats import Asset, write_mesh_file
@@ -315,7 +322,7 @@ def _export_meshes(
         assert f.mesh is not None
         meshes = f.mesh.load()
         if not meshes:
-            raise XformtreeError(f"frame {f.path}: mesh {f.mesh.label} has no points")
+            raise XformtreeError(f"mesh {f.mesh.label} has no points", file=source, prim=f.path)
         if len(meshes) == 1:
             meshes = [meshes[0].replace(name=f.name)]
         file.parent.mkdir(parents=True, exist_ok=True)
@@ -391,7 +398,7 @@ def write_yaml(
                     raise XformtreeError(
                         "mesh output exists (use --overwrite to replace it)", file=str(file)
                     )
-            _export_meshes(plan, opts, written)
+            _export_meshes(plan, opts, written, scene.source)
         atomic.write_bytes(out, text.encode("utf-8"), opts)
     except BaseException:
         for file in written:
