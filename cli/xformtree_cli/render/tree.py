@@ -56,7 +56,7 @@ def _json(rep: TreeReport) -> dict[str, Any]:
             "parent": paths[f.parent] if f.parent >= 0 else None,
             "depth": int(depth[i]),
             "form": f.form,
-            "mesh": f.mesh,
+            "mesh": f.mesh.label if f.mesh else None,
             "instance_of": f.instance_of,
             "keyframed": f.track is not None,
             "local": loc[i],
@@ -81,7 +81,7 @@ def _csv(rep: TreeReport) -> str:
             f.path,
             paths[f.parent] if f.parent >= 0 else "",
             int(d),
-            f.mesh or "",
+            f.mesh.label if f.mesh else "",
             f.instance_of or "",
         ]
         for f, d in zip(rep.frames, depth.tolist(), strict=True)

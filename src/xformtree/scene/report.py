@@ -173,7 +173,7 @@ class TreeReport:
             if f.track is not None:
                 out[i]["keyframed"] = True
             if f.mesh:
-                out[i]["mesh"] = f.mesh
+                out[i]["mesh"] = f.mesh.label
         return out
 
 

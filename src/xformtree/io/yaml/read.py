@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from ...errors import XformtreeError
+from ...mesh.sources import FileMeshSource
 from ...rotation.axis_angle import quat_from_axis_angle
 from ...rotation.euler import parse_seq, quat_from_euler
 from ...scene.model import Finding, Frame, Scene, _LazyFrame
@@ -1813,6 +1814,7 @@ class _Reader:
         protos = self.protos
         locator = self.locator
         mesh_path = self._mesh_path
+        mesh_source = FileMeshSource.per_file()
         sources: dict[int, _Where] = {}
         frames: list[Frame] = []
         for i, d in enumerate(def_of):
@@ -1831,7 +1833,7 @@ class _Reader:
                     parents[i],
                     list(def_ops[d]),
                     tracks.get(d),
-                    None if mesh is None else mesh_path(mesh),
+                    None if mesh is None else mesh_source(mesh_path(mesh)),
                     inst,
                     src,  # type: ignore[arg-type]
                     rec.form,
