@@ -125,7 +125,7 @@ def test_convert_keeps_world_matrices(tmp_path, ext):
         np.testing.assert_allclose(w[p], src.world()[i], atol=1e-9, err_msg=p)
 
 
-def test_mesh_sources_are_trimesh_primitives_in_the_link_frame():
+def test_mesh_sources_are_primitives_in_the_link_frame():
     trimesh = pytest.importorskip("trimesh")
     scene = xformtree.load(ARM)
     frames = {f.name: f for f in scene.frames}
@@ -136,7 +136,10 @@ def test_mesh_sources_are_trimesh_primitives_in_the_link_frame():
     c, s = np.cos(np.pi / 4), np.sin(np.pi / 4)
     m = np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0.04], [0, 0, 0, 1]])  # origin by hand
     ref.apply_transform(m)
-    np.testing.assert_allclose(mesh.vertices, ref.vertices, atol=1e-12)
+    # the same 8 corners (trimesh's box as the reference), in any order
+    np.testing.assert_allclose(
+        np.unique(mesh.vertices.round(12), axis=0), np.unique(ref.vertices.round(12), axis=0)
+    )
     cyl = frames["base_link"].collision
     assert cyl.role == "collision"
     (mesh,) = cyl.load()

@@ -256,5 +256,5 @@ def test_cli_errors(tmp_path):
     scene = tmp_path / "cart.yaml"
     scene.write_text(ANIMATED)
     proc = subprocess.run([str(XFT), "view", str(scene), "-o", str(scene)], capture_output=True)
-    assert proc.returncode == 1 and b"scene's own files" in proc.stderr
+    assert proc.returncode == 1 and b"never overwrites its inputs" in proc.stderr
     assert scene.read_text() == ANIMATED

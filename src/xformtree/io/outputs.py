@@ -69,19 +69,14 @@ class ReadFiles:
 
 
 def scene_files(scene: Any) -> list[str]:
-    """Every file ``scene`` was read from: the scene file, its mesh files (with their
-    :func:`side_files`) and a USD stage's used layers."""
-    method = getattr(scene, "input_files", None)
-    if callable(method):
-        return list(method())
-    names: list[str] = [scene.source] if getattr(scene, "source", None) else []
-    stage = getattr(scene, "stage", None)
-    if stage is not None:
-        names += [layer.realPath for layer in stage.GetUsedLayers() if layer.realPath]
-    meshes = {f.mesh for f in scene.frames if getattr(f, "mesh", None)}
-    for mesh in sorted(m for m in meshes if os.path.isfile(m)):  # not USD Mesh prims
-        names += [mesh, *side_files(mesh)]
-    return names
+    """Every file ``scene`` was read from (``Scene.input_files()``: the scene file, its mesh
+    sources' files, a reader's other files such as USD layers), with the :func:`side_files`
+    of each mesh file."""
+    names = list(scene.input_files())
+    for name in names[1:]:
+        if os.path.isfile(name):
+            names += side_files(name)
+    return list(dict.fromkeys(names))
 
 
 def refuse_reads(outputs: Iterable[PathLike], reads: ReadFiles) -> None:

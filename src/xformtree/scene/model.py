@@ -50,6 +50,7 @@ _META = frozenset(
         "time_unit",
         "time_codes_per_second",
         "time_note",
+        "default_time",
         "prototypes",
     }
 )
@@ -101,6 +102,11 @@ class Frame:
         """What ``explain`` says about this frame beyond its ops (a reader's semantics)."""
         return [self.note] if self.note else []
 
+    def tree_notes(self, time: float | None) -> list[str]:
+        """Short lines ``tree`` shows beside the numbers (a reader's semantics: a URDF
+        link's joint); none by default."""
+        return []
+
     def warnings(self) -> list[tuple[str, str, str]]:
         """(severity, code, message) findings of ``check`` that only the reader knows
         (for USD: xformOpOrder oddities)."""
@@ -151,7 +157,8 @@ class Scene(SceneMatrices, ScenePaths):
     metadata ``up_axis`` ("Y" or "Z"), ``meters_per_unit``, ``source`` (the scene file),
     ``format`` (the reader's format name), ``time_unit`` (what a time value counts:
     "seconds", "time codes", or None for the file's own numbers), ``time_codes_per_second``
-    (USD), ``time_note`` (one line for people), ``findings``, and, when the format has
+    (USD), ``time_note`` (one line for people), ``default_time`` (what the numbers are for
+    when no time is given), ``findings``, and, when the format has
     instancing that writers should keep, ``prototypes`` (name -> :class:`PrototypeInfo`).
 
     Optional, for readers whose model needs them (USD):
@@ -170,6 +177,7 @@ class Scene(SceneMatrices, ScenePaths):
     time_unit: str | None = None
     time_codes_per_second: float | None = None
     time_note: str = "the scene file's own time values"
+    default_time: str = "default (keyed frames at their first key)"
     prototypes: Mapping[str, PrototypeInfo] | None = None
 
     def __init__(
@@ -187,6 +195,7 @@ class Scene(SceneMatrices, ScenePaths):
         **meta: Any,
     ) -> None:
         """``meta``: ``format``, ``time_unit``, ``time_codes_per_second``, ``time_note``,
+        ``default_time``,
         ``prototypes`` (see the class docstring)."""
         frames = list(frames)
         n = len(frames)

@@ -43,31 +43,18 @@ class TimeInfo:
     time_codes_per_second: float | None = None
 
 
-def _time_codes_per_second(scene: Scene) -> float | None:
-    for name in ("time_codes_per_second", "timecodes_per_second"):
-        value = getattr(scene, name, None)
-        if isinstance(value, int | float):
-            return float(value)
-    stage = getattr(scene, "stage", None)  # a USD scene keeps its stage
-    get = getattr(stage, "GetTimeCodesPerSecond", None)
-    return float(get()) if callable(get) else None
-
-
 def time_info(scene: Scene, time: float | None) -> TimeInfo:
-    """Describe ``time`` for ``scene``: a USD stage's time codes (its default time code
-    ignores time samples), or a YAML scene's keyframe times (the default is each keyed
-    frame's first key)."""
-    describe = getattr(scene, "describe_time", None)
-    if callable(describe):  # a reader that knows better says so itself
-        return TimeInfo(time, str(describe(time)), _time_codes_per_second(scene))
-    if getattr(scene, "stage", None) is not None:
-        tps = _time_codes_per_second(scene)
-        if time is None:
-            return TimeInfo(None, "USD default time code (time samples not used)", tps)
+    """Describe ``time`` for ``scene`` from its metadata: without a time, what the reader
+    says the numbers are for (``default_time``: USD's default time code ignores time
+    samples; a YAML keyed frame takes its first key); with one, in the scene's time unit."""
+    tps = scene.time_codes_per_second
+    if time is None:
+        return TimeInfo(None, scene.default_time, tps)
+    if scene.time_unit == "time codes":
         rate = f" ({tps:g} per second)" if tps else ""
         return TimeInfo(time, f"time code {time:g}{rate}", tps)
-    if time is None:
-        return TimeInfo(None, "default (keyed frames at their first key)")
+    if scene.time_unit == "seconds":
+        return TimeInfo(time, f"{time:g} s (animation sampled there, clamped to its keys)")
     return TimeInfo(time, f"{time:g} (keyed frames sampled there, clamped to their keys)")
 
 
@@ -165,7 +152,7 @@ class TreeReport:
             if mirror[i]:
                 out[i]["mirror"] = True
         for i, f in enumerate(self.frames):
-            lines = getattr(f, "notes", None)
+            lines = f.tree_notes(self.time)
             if lines:
                 out[i]["reader"] = list(lines)
             if f.instance_of:

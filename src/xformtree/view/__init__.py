@@ -105,15 +105,11 @@ def write_view(
 ) -> list[str]:
     """Write the page atomically to ``path`` (its folder made if missing; never over the
     scene or its meshes); returns the warnings (see :func:`view_html`)."""
+    from ..io import outputs
     from ..io.atomic import write_bytes
 
     out = Path(path).resolve()
-    inputs = [scene.source, *(f.mesh for f in scene.frames)]
-    if any(p and not p.startswith("usd:") and Path(p).resolve() == out for p in inputs):
-        raise XformtreeError(
-            "the output is one of the scene's own files: expected a new .html path",
-            file=str(path),
-        )
+    outputs.refuse_reads([out], outputs.ReadFiles(outputs.scene_files(scene)))
     page, warnings = view_html(scene, samples=samples, meshes=meshes)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_bytes(path, page.encode("utf-8"))

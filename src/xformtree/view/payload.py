@@ -59,31 +59,23 @@ def _axis_length(world: Array, parents: NDArray[np.int64], mesh_corners: Array) 
 
 
 def _meshes(scene: Scene, warnings: list[str]) -> list[dict[str, Any]]:
-    """The frames' meshes as (vertices, triangles) in their frames' coordinates."""
+    """The frames' meshes as (vertices, triangles) in their frames' coordinates, each
+    mesh source read once however many frames share it."""
     out: list[dict[str, Any]] = []
-    cache: dict[str, list[Any]] = {}
+    cache: dict[int, list[Any]] = {}
     total = 0
-    usd: list[tuple[int, str]] = []
     for i, frame in enumerate(scene.frames):
         src = frame.mesh
         if src is None:
             continue
-        if src.startswith("usd:"):  # a mesh prim of the scene's own stage
-            usd.append((i, src[4:]))
-            continue
-        if src not in cache:
-            if not os.path.isfile(src):
-                warnings.append(f"{scene.path(i)}: mesh file not found: {src} (frame shown alone)")
-                cache[src] = []
+        if id(src) not in cache:
+            if not src.exists():
+                warnings.append(f"{scene.path(i)}: mesh not found: {src.label} (frame shown alone)")
+                cache[id(src)] = []
             else:
-                from ..mesh.formats import read_mesh_file
-
-                cache[src] = list(read_mesh_file(src).meshes)
-        for m in cache[src]:
+                cache[id(src)] = list(src.load(None))
+        for m in cache[id(src)]:
             total = _add_mesh(out, i, m, total, warnings, scene.path(i))
-    if usd:
-        for i, mesh in _usd_meshes(scene, usd):
-            total = _add_mesh(out, i, mesh, total, warnings, scene.path(i))
     return out
 
 
@@ -104,26 +96,6 @@ def _add_mesh(
         }
     )
     return total + len(tri)
-
-
-def _usd_meshes(scene: Scene, wanted: list[tuple[int, str]]) -> list[tuple[int, Any]]:
-    from pathlib import Path
-
-    from pxr import Usd, UsdGeom
-
-    from ..mesh.formats import usd_mesh_from_prim
-
-    stage = Usd.Stage.Open(str(scene.source)) if scene.source else None
-    if stage is None:
-        raise XformtreeError("cannot open the stage to read its meshes", file=scene.source)
-    found = []
-    for i, prim_path in wanted:
-        prim = stage.GetPrimAtPath(prim_path)
-        if prim and prim.IsA(UsdGeom.Mesh):
-            mesh = usd_mesh_from_prim(UsdGeom.Mesh(prim), Path(str(scene.source)))
-            if mesh is not None and mesh.n_vertices:
-                found.append((i, mesh))
-    return found
 
 
 def view_payload(

@@ -18,7 +18,7 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -70,14 +70,16 @@ def _shape_label(g: Geometry) -> str:
     return f"mesh {g.filename}"
 
 
-def _primitive(g: Geometry) -> Any:
-    import trimesh
+def _primitive(g: Geometry, name: str) -> Mesh:
+    """URDF's shapes, centred on the element's origin: a box of ``size``, a cylinder of
+    ``radius`` and ``length`` along z, a sphere of ``radius`` (the one tessellation)."""
+    from ...mesh import primitives
 
     if g.kind == "box":
-        return trimesh.creation.box(extents=g.size)
+        return primitives.box(g.size, name=name)
     if g.kind == "cylinder":
-        return trimesh.creation.cylinder(radius=g.radius, height=g.length)
-    return trimesh.creation.icosphere(subdivisions=3, radius=g.radius)
+        return primitives.cylinder(g.radius, g.radius, g.length, "Z", name=name)
+    return primitives.sphere(g.radius, name=name)
 
 
 class LinkGeometry:
@@ -128,7 +130,7 @@ class LinkGeometry:
         """The meshes in the link frame (``time`` is ignored: URDF geometry is static)."""
         from ...errors import XformtreeError
         from ...mesh.bake import bake
-        from ...mesh.formats import _mesh_from_trimesh, read_mesh_file
+        from ...mesh.formats import read_mesh_file
 
         out: list[Mesh] = []
         for k, (e, f) in enumerate(zip(self.elements, self.files, strict=True)):
@@ -136,7 +138,7 @@ class LinkGeometry:
             m = origin_matrix(e.xyz, e.rpy)
             name = e.name or f"{self.link}_{e.role}_{k}"
             if f is None:
-                meshes = [_mesh_from_trimesh(_primitive(g), name)]
+                meshes = [_primitive(g, name)]
             else:
                 if not os.path.isfile(f):
                     src = g.source or e.source

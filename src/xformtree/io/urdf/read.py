@@ -66,10 +66,12 @@ class UrdfFrame(Frame):
     visual: LinkGeometry | None = None
     collision: LinkGeometry | None = None
 
-    @property
-    def notes(self) -> list[str]:
+    def notes(self, time: float | None = None) -> list[str]:
         """One line on the parent joint: type, axis, limits, value."""
         return [] if self.joint is None else [joint_text(self.joint, self.value)]
+
+    def tree_notes(self, time: float | None = None) -> list[str]:
+        return self.notes(time)
 
 
 class UrdfScene(Scene):

@@ -465,6 +465,7 @@ def _scene_of(stage: Any, file: str, warnings: list[str]) -> UsdScene:
         time_unit="time codes",
         time_codes_per_second=tcps,
         time_note=f"USD time codes ({_num(tcps)} per second)",
+        default_time="USD default time code (time samples not used)",
     )
     scene._prims = prims
     scene._types = types
