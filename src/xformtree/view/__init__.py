@@ -18,7 +18,6 @@ import re
 from importlib import resources
 from pathlib import Path
 
-from ..errors import XformtreeError
 from ..scene.model import Scene
 from .payload import MAX_SAMPLES, MAX_TRIANGLES, view_payload
 
