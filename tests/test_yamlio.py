@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import os
 import random
 import time
 from pathlib import Path
@@ -645,6 +646,27 @@ def test_deep_flow_nesting_is_refused_in_bounded_time():
     assert ei.value.line == 1 and 10_000 < ei.value.col < 30_000
 
 
+@pytest.mark.parametrize("shape", ["list", "mapping"])
+def test_deep_flow_nesting_is_refused_at_a_depth_independent_of_the_file_size(shape):
+    """The superlinear part of libyaml's scan (flow levels past the fast path's 64) is
+    bounded by a constant: a 5 MB file a million levels deep is refused at the same level
+    as a 60 kB one, in a fraction of a second, not after scanning ~2x deeper for each
+    doubling of its size."""
+    if shape == "list":
+        small, big = "[" * 30000 + "]" * 30000, "[" * 10**6 + "]" * 10**6
+    else:
+        small, big = "{a: " * 12000 + "1" + "}" * 12000, "{a: " * 10**6 + "1" + "}" * 10**6
+    where = []
+    for src in (small, big):
+        t0 = time.perf_counter()
+        with pytest.raises(XformtreeError) as ei:
+            load_yaml(src + "\n", "deep.yaml")
+        assert time.perf_counter() - t0 < 5.0  # generous: ~0.4 s here
+        assert "flow collections nested too deeply" in ei.value.message
+        where.append((ei.value.line, ei.value.col, ei.value.message))
+    assert where[0] == where[1]
+
+
 def test_nesting_limit(monkeypatch):
     monkeypatch.setattr(yamlio, "MAX_DEPTH", 50)
     ok = "".join("  " * i + "a:\n" for i in range(49)) + "  " * 49 + "b: 1\n"  # 50 maps
@@ -841,6 +863,56 @@ def test_load_yaml_file(tmp_path):
     with pytest.raises(XformtreeError) as ei:
         load_yaml_file(p)
     assert (ei.value.file, ei.value.line, ei.value.col) == (str(p), 2, 4)
+
+
+@pytest.mark.parametrize("kind", ["zero", "urandom", "fifo", "directory"])
+def test_only_regular_files_are_read(tmp_path, kind):
+    """Devices, FIFOs and directories are refused before a byte is read (a FIFO without
+    a writer would block a plain open(); /dev/zero would be read forever)."""
+    p = tmp_path / "scene.yaml"
+    if kind in ("zero", "urandom"):
+        p.symlink_to(f"/dev/{kind}")
+        what = "a device"
+    elif kind == "fifo":
+        os.mkfifo(p)
+        what = "a FIFO"
+    else:
+        p.mkdir()
+        what = "a directory"
+    t0 = time.perf_counter()
+    with pytest.raises(XformtreeError) as ei:
+        load_yaml_file(p)
+    assert time.perf_counter() - t0 < 5.0
+    assert ei.value.file == str(p) and ei.value.line is None
+    assert ei.value.message == f"not a regular file ({what}): expected a YAML file"
+
+
+def test_a_symlink_to_a_regular_file_is_read(tmp_path):
+    (tmp_path / "real.yaml").write_text("a: [1, 2]\n")
+    link = tmp_path / "link.yaml"
+    link.symlink_to(tmp_path / "real.yaml")
+    assert load_yaml_file(link).data == {"a": [1, 2]}
+
+
+def test_files_over_the_size_limit_are_refused_unread(tmp_path, monkeypatch):
+    p = tmp_path / "big.yaml"
+    p.write_bytes(b"a: 1\n" * 100)  # 500 bytes
+    assert yamlio.read_source(p, limit=500) == b"a: 1\n" * 100
+    with pytest.raises(XformtreeError) as ei:
+        yamlio.read_source(p, limit=499)
+    assert ei.value.file == str(p)
+    assert ei.value.message == "file larger than 499 bytes: refused"
+    monkeypatch.setattr(yamlio, "MAX_FILE_BYTES", 100)
+    with pytest.raises(XformtreeError, match="file larger than 100 bytes"):
+        load_yaml_file(p)
+    p.write_bytes(b"a: 1\n")
+    assert load_yaml_file(p).data == {"a": 1}
+    assert "536,870,912 bytes (512 MiB)" in str(yamlio._too_big("f", 512 << 20))
+
+
+def test_missing_file_is_an_os_error(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        load_yaml_file(tmp_path / "missing.yaml")
 
 
 def test_fast_path_without_rapidyaml(monkeypatch):

@@ -55,6 +55,7 @@ import gc
 import json
 import os
 import re
+import stat
 import sys
 import threading
 from collections.abc import Iterator
@@ -84,13 +85,17 @@ except ImportError:  # pragma: no cover - PyYAML built without libyaml
 __all__ = [
     "ALIAS_FACTOR",
     "ALIAS_NODES",
+    "MAX_FILE_BYTES",
     "MAX_DEPTH",
     "YamlDoc",
     "load_yaml",
     "load_yaml_file",
+    "read_source",
     "resolve_plain",
 ]
 
+#: Largest scene file read (bytes): 512 MiB, several times a 10^6-frame scene.
+MAX_FILE_BYTES = 512 * 1024 * 1024
 #: Deepest nesting accepted (block or flow), in containers.
 MAX_DEPTH = 100_000
 #: Aliases may expand a document to at most this many times its own node count …
@@ -98,14 +103,14 @@ ALIAS_FACTOR = 100
 #: … and add at most this many nodes.
 ALIAS_NODES = 1_000_000
 #: libyaml re-checks every open flow level for each token, so a scan costs about
-#: (tokens x flow depth) x ~3 ns. The sum of the flow depth over all nodes is capped at
-#: FLOW_WORK + FLOW_WORK_PER_BYTE x the file size (~0.3 s of scanning, plus what a file
-#: nested as deep as the fast path allows could need: at most 64 levels x one node per
-#: byte, doubled), so deeply nested flow collections are refused after about 14,000 levels
+#: (tokens x flow depth) x ~5 ns. Flow levels up to FLOW_FREE deep cost time linear in the
+#: file (the fast path accepts as much); the levels past it are the superlinear part: their
+#: sum over all nodes is capped at FLOW_WORK (well under a second of scanning), so deeply
+#: nested flow collections are refused after about 14,000 levels, whatever the file size,
 #: instead of taking minutes, and nothing the fast path accepts is refused here. Ordinary
-#: files stay far below it (a 20 MB scene with flow lists: ~10^7).
+#: files never open that many flow levels.
 FLOW_WORK = 100_000_000
-FLOW_WORK_PER_BYTE = 128
+FLOW_FREE = 64
 #: Sources smaller than this skip the fast path (the exact loader takes milliseconds there
 #: and rapidyaml's import would cost more than it saves).
 FAST_MIN_BYTES = 64 * 1024
@@ -324,10 +329,52 @@ def load_yaml(source: str | bytes, name: str, *, fast: bool | None = None) -> Ya
 
 
 def load_yaml_file(path: str | os.PathLike[str], *, fast: bool | None = None) -> YamlDoc:
-    """Read and parse a YAML file (bytes, decoded as UTF-8); messages name `path` as given."""
-    with open(path, "rb") as f:
-        src = f.read()
-    return load_yaml(src, os.fspath(path), fast=fast)
+    """Read and parse a YAML file (bytes, decoded as UTF-8); messages name `path` as given.
+
+    Only a regular file (or a symlink to one) of at most ``MAX_FILE_BYTES`` is read: a
+    device, a FIFO or a directory is refused before anything is read from it."""
+    return load_yaml(read_source(path), os.fspath(path), fast=fast)
+
+
+def read_source(path: str | os.PathLike[str], limit: int | None = None) -> bytes:
+    """The bytes of the regular file `path`, at most `limit` (default ``MAX_FILE_BYTES``);
+    another kind of file, or a bigger one, is an XformtreeError naming the file."""
+    name = os.fspath(path)
+    limit = MAX_FILE_BYTES if limit is None else limit
+    _check_regular(os.stat(path).st_mode, name)  # OSError (missing file …) as open() raises
+    # O_NONBLOCK: a FIFO swapped in after the stat must not block the open
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    with os.fdopen(fd, "rb") as f:
+        st = os.fstat(f.fileno())
+        _check_regular(st.st_mode, name)
+        if st.st_size > limit:
+            raise _too_big(name, limit)
+        src = f.read(limit + 1)
+    if len(src) > limit:  # grew since the stat
+        raise _too_big(name, limit)
+    return src
+
+
+def _check_regular(mode: int, name: str) -> None:
+    if stat.S_ISREG(mode):
+        return
+    kind = (
+        "a directory"
+        if stat.S_ISDIR(mode)
+        else "a FIFO"
+        if stat.S_ISFIFO(mode)
+        else "a device"
+        if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
+        else "a socket"
+        if stat.S_ISSOCK(mode)
+        else "not a regular file"
+    )
+    raise XformtreeError(f"not a regular file ({kind}): expected a YAML file", file=name)
+
+
+def _too_big(name: str, limit: int) -> XformtreeError:
+    mib = f" ({limit >> 20} MiB)" if limit >= 1 << 20 else ""
+    return XformtreeError(f"file larger than {limit:,} bytes{mib}: refused", file=name)
 
 
 # --------------------------------------------------------------------------------------
@@ -472,8 +519,7 @@ def _load_exact(src: bytes, name: str) -> tuple[Any, int, dict]:
     with _nesting_limit(MAX_DEPTH + 1), _no_gc():
         parser = _parser(src)
         try:
-            budget = FLOW_WORK + FLOW_WORK_PER_BYTE * len(src)
-            root, root_pos, shadows = _compose(parser, name, budget)
+            root, root_pos, shadows = _compose(parser, name, FLOW_WORK)
             if root is None and not shadows and _root_is_empty(src):
                 # `---` (or `...`) and comments, no node: libyaml reads an empty scalar.
                 raise XformtreeError(
@@ -521,7 +567,9 @@ def _compose(parser: Any, name: str, budget: int) -> tuple[Any, int, dict]:
     extra = 0  # nodes added by aliases
     biggest_alias: tuple[int, Any] | None = None
     depth = fdepth = 0  # open containers, open flow containers
-    work = 0  # sum over events of the flow depth (see FLOW_WORK)
+    xdepth = 0  # flow levels past FLOW_FREE
+    free = FLOW_FREE
+    work = 0  # sum over events of xdepth (see FLOW_WORK)
     last = 0  # `count` when `work` was last brought up to date
     check_at = 1 << 62  # next `count` at which the flow work must be re-checked
 
@@ -585,9 +633,9 @@ def _compose(parser: Any, name: str, budget: int) -> tuple[Any, int, dict]:
                 cur.append(v)
                 pos.append(p)
             if count >= check_at:
-                work += fdepth * (count - last)
+                work += xdepth * (count - last)
                 last = count
-                check_at = _next_check(work, fdepth, count, budget, name, ev)
+                check_at = _next_check(work, xdepth, fdepth, count, budget, name, ev)
         elif cls is MappingStartEvent or cls is SequenceStartEvent:
             count += 1
             depth += 1
@@ -632,28 +680,32 @@ def _compose(parser: Any, name: str, budget: int) -> tuple[Any, int, dict]:
                 anchors[anchor] = _OPEN
                 anchor = (anchor, count + extra - 1)
             # flow depth bookkeeping (libyaml's scan cost, see FLOW_WORK)
-            work += fdepth * (count - last)
+            work += xdepth * (count - last)
             last = count
             flow = ev.flow_style
             if flow:
                 fdepth += 1
+                if fdepth > free:
+                    xdepth += 1
             stack.append((cur, pos, kpos, is_map, anchor, flow))
             cur, pos, kpos, is_map = new, newp, newk, newk is not None
             if depth > MAX_DEPTH:
                 raise _fail(name, m, f"nested deeper than {MAX_DEPTH} levels")
-            check_at = _next_check(work, fdepth, count, budget, name, ev)
+            check_at = _next_check(work, xdepth, fdepth, count, budget, name, ev)
         elif cls is MappingEndEvent or cls is SequenceEndEvent:
             done = cur
             cur, pos, kpos, is_map, anchor, flow = stack.pop()
             key = _NOKEY
             depth -= 1
-            work += fdepth * (count - last)
+            work += xdepth * (count - last)
             last = count
             if flow:
+                if fdepth > free:
+                    xdepth -= 1
                 fdepth -= 1
             if anchor is not None:
                 anchors[anchor[0]] = (done, count + extra - anchor[1])
-            check_at = _next_check(work, fdepth, count, budget, name, ev)
+            check_at = _next_check(work, xdepth, fdepth, count, budget, name, ev)
         elif cls is AliasEvent:
             count += 1
             m = ev.start_mark
@@ -697,9 +749,9 @@ def _compose(parser: Any, name: str, budget: int) -> tuple[Any, int, dict]:
                 cur.append(v)
                 pos.append(p)
             if count >= check_at:
-                work += fdepth * (count - last)
+                work += xdepth * (count - last)
                 last = count
-                check_at = _next_check(work, fdepth, count, budget, name, ev)
+                check_at = _next_check(work, xdepth, fdepth, count, budget, name, ev)
         elif cls is DocumentEndEvent:
             break
         # DocumentStartEvent cannot occur here (libyaml ends a document first)
@@ -725,18 +777,20 @@ def _compose(parser: Any, name: str, budget: int) -> tuple[Any, int, dict]:
     return root, root_pos, shadows
 
 
-def _next_check(work: int, fdepth: int, count: int, budget: int, name: str, ev: Any) -> int:
+def _next_check(
+    work: int, xdepth: int, fdepth: int, count: int, budget: int, name: str, ev: Any
+) -> int:
     """The `count` at which the flow work must be re-checked; raises when over budget."""
     if work > budget:
         raise _fail(
             name,
             ev.start_mark,
-            "flow collections nested too deeply for a file this "
-            f"size ({fdepth} levels here); use block style for deep nesting",
+            f"flow collections nested too deeply ({fdepth} levels here); "
+            "use block style for deep nesting",
         )
-    if fdepth == 0:
+    if xdepth == 0:
         return 1 << 62
-    return count + (budget - work) // fdepth + 1
+    return count + (budget - work) // xdepth + 1
 
 
 def _duplicate(name: str, mapping: dict, kpos: list[int], key: Any, kp: int) -> XformtreeError:
