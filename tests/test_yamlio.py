@@ -25,6 +25,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from xformtree.errors import XformtreeError
+from xformtree.io.yaml import exact
+from xformtree.io.yaml import fast as fastpath
 from xformtree.io.yaml import parser as yamlio
 from xformtree.io.yaml.parser import YamlDoc, load_yaml, load_yaml_file, resolve_plain
 
@@ -668,7 +670,7 @@ def test_deep_flow_nesting_is_refused_at_a_depth_independent_of_the_file_size(sh
 
 
 def test_nesting_limit(monkeypatch):
-    monkeypatch.setattr(yamlio, "MAX_DEPTH", 50)
+    monkeypatch.setattr(exact, "MAX_DEPTH", 50)
     ok = "".join("  " * i + "a:\n" for i in range(49)) + "  " * 49 + "b: 1\n"  # 50 maps
     assert load_yaml(ok, "t.yaml").data is not None
     deep = "".join("  " * i + "a:\n" for i in range(50)) + "  " * 50 + "b: 1\n"  # 51
@@ -679,7 +681,7 @@ def test_nesting_limit(monkeypatch):
 
 
 def test_libyaml_nesting_limit_is_restored():
-    api = yamlio._NEST_API
+    api = exact._NEST_API
     if api is None:
         pytest.skip("libyaml without a nesting limit")
     before = api[0]()
@@ -916,7 +918,7 @@ def test_missing_file_is_an_os_error(tmp_path):
 
 
 def test_fast_path_without_rapidyaml(monkeypatch):
-    monkeypatch.setattr(yamlio, "_ryml", False)
+    monkeypatch.setattr(fastpath, "_ryml", False)
     doc = load_yaml("a: 1\n", "t.yaml", fast=True)
     assert doc.loader == "exact" and doc.declined == "rapidyaml is not installed"
     assert doc.data == {"a": 1}
