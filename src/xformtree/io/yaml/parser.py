@@ -30,8 +30,9 @@ Two loaders, one result:
   (``yaml._yaml.CParser``) in one iterative loop that builds the data and records, per
   container, the (line, column) of each value and key. No recursion: any depth up to the
   limit above. Aliased nodes are shared, as PyYAML does (no copies, bounded memory).
-- the fast path (:mod:`.fast`) checks the text with libyaml's parser in C (no Python objects), parses it
-  with rapidyaml, emits JSON and reads that with ``json.loads`` (duplicate keys counted).
+- the fast path (:mod:`.fast`) checks the text with libyaml's parser in C (no Python
+  objects), parses it with rapidyaml, emits JSON and reads that with ``json.loads``
+  (duplicate keys counted).
   rapidyaml differs from libyaml in places (it is laxer, drops tags, does not resolve
   aliases, writes some scalars differently), so the fast path declines, handing the text to
   the exact loader, wherever a rule in :func:`_fast_load` cannot rule a difference out;
@@ -39,9 +40,9 @@ Two loaders, one result:
   Its documents compute locations lazily: the first ``loc()``/``error()`` runs the exact
   loader on the kept text.
 
-:mod:`.locations` holds :class:`YamlDoc` and the location code both share;
-:mod:`.core_schema` the scalar resolution. Locations are expensive only where they are used: callers should keep *paths* and ask
-``loc()`` when they report something.
+:mod:`.locations` holds :class:`YamlDoc` and the location code both share,
+:mod:`.core_schema` the scalar resolution. Locations are expensive only where they are
+used: callers should keep *paths* and ask ``loc()`` when they report something.
 
 Process-wide effects while a load runs (each restored afterwards): libyaml's global nesting
 limit is raised from its default 1000 (a lock serialises loads); the cyclic garbage
