@@ -17,7 +17,7 @@ import pytest
 
 import xformtree
 from xformtree.errors import XformtreeError
-from xformtree.io.yaml import read as yamlscene
+from xformtree.io.yaml import evaluate as yamleval
 from xformtree.io.yaml.parser import load_yaml
 from xformtree.io.yaml.read import load_yaml_scene, scene_from_yaml
 from xformtree.transform.ops import Op, ops_matrix, trs_ops
@@ -384,7 +384,7 @@ def test_trs_frames_ops_describe_their_matrix():
 @pytest.mark.parametrize("s", [None, (2.0, 1.0, 3.0)])
 @pytest.mark.parametrize("p", [None, (0.5, 0.0, -1.0)])
 def test_fast_trs_ops_match_ops_trs_ops(t, rot, s, p):
-    assert yamlscene._trs_ops(t, rot, s, p) == trs_ops(t, rot, s, p)
+    assert yamleval._trs_ops(t, rot, s, p) == trs_ops(t, rot, s, p)
 
 
 def test_every_op_kind_by_hand(tmp_path):
@@ -461,7 +461,7 @@ def test_leaf_ops_expansion_equals_nested_about_products():
 
     for _ in range(200):
         ops = nest(3)
-        flat = yamlscene._leaf_ops(ops)
+        flat = yamleval._leaf_ops(ops)
         assert all(op.kind != "about" for op in flat)
         close(ops_matrix(flat), ops_matrix(ops), tol=1e-11)
 

@@ -1,0 +1,225 @@
+"""Evaluation: the collected TRS numbers -> quaternions -> local matrices with array
+operations (one :func:`~xformtree.transform.ops.trs_matrices` call, rotations grouped by
+form), op lists through :func:`~xformtree.transform.ops.ops_matrices`, keyframe tracks,
+and each frame's ops for ``explain``."""
+
+from __future__ import annotations
+
+from itertools import chain
+from typing import Any
+
+import numpy as np
+
+from ...rotation.axis_angle import quat_from_axis_angle
+from ...rotation.euler import quat_from_euler
+from ...transform.keyframes import Track
+from ...transform.ops import Op, euler_quat_about_xyz, ops_matrices, trs_matrices
+from .records import _Col, _Where
+from .schema import UNIT_TOL, _describe, _first_true, _fmt, _isnum, _label, _Values
+
+
+def _trs_ops(t: Any, rot: Op | None, s: Any, p: Any) -> list[Op]:
+    """``ops.trs_ops`` for values that are tuples of floats already (the same
+    layout, ``[translate t, about p: [R, S]]``, without its per-call numpy conversions)."""
+    ops = [] if t is None else [Op("translate", t)]
+    inner = [] if rot is None else [rot]
+    if s is not None:
+        inner.append(Op("scale", s))
+    if p is not None:
+        ops.append(Op("about", p, ops=tuple(inner)))
+    else:
+        ops += inner
+    return ops
+
+
+def _leaf_ops(ops: list[Op]) -> list[Op]:
+    """The same product without `about` ops, for batched evaluation (ops_matrices
+    evaluates leaf ops of one kind across frames in one call, `about` ops one by one).
+
+    ``about p: X`` is ``T(p)·X·T(-p)``; inverted, ``T(p)·X⁻¹·T(-p)``, where the inverse of
+    a product is the product of the inverses in reverse order. Iterative.
+    """
+    if not any(op.kind == "about" for op in ops):
+        return ops
+    out: list[Op] = []
+    stack: list[tuple[Op, bool]] = [(op, False) for op in reversed(ops)]
+    while stack:
+        op, inverted = stack.pop()
+        if op.kind != "about":
+            out.append(Op(op.kind, op.value, invert=not op.invert) if inverted else op)
+            continue
+        flip = inverted != op.invert
+        p = op.value
+        stack.append((Op("translate", (-p[0], -p[1], -p[2])), False))
+        inner = op.ops if flip else op.ops[::-1]
+        stack.extend((o, flip) for o in inner)
+        stack.append((Op("translate", p), False))
+    return out
+
+
+class _Evaluation(_Values):
+    """Numbers -> matrices for every def."""
+
+    def _array(self, col: _Col, n: int) -> np.ndarray:
+        """The collected vectors as an (m, n) float array; the first non-finite element (or
+        integer too large for a float) is an error at that element."""
+        if not col.vals:
+            return np.empty((0, n))
+        try:  # one flat pass: several times faster than np.array on a list of lists
+            a = np.fromiter(
+                chain.from_iterable(col.vals), dtype=np.float64, count=n * len(col.vals)
+            ).reshape(-1, n)
+        except OverflowError:
+            for i, v in enumerate(col.vals):
+                for j, x in enumerate(v):
+                    if _isnum(x) and abs(x) > 1e308:
+                        d = self.sample_def[col.samples[i]]
+                        r = col.rels[i] + (j,)
+                        raise self._err(
+                            d,
+                            r,
+                            f"{_label(r)}: found an integer too large for a "
+                            "float, expected a finite number",
+                        ) from None
+            raise  # pragma: no cover
+        fin = np.isfinite(a)
+        if not fin.all():
+            i, j = _first_true(~fin)
+            d = self.sample_def[col.samples[i]]
+            r = col.rels[i] + (j,)
+            raise self._err(
+                d, r, f"{_label(r)}: found {_describe(float(a[i, j]))}, expected a finite number"
+            )
+        return a
+
+    def _unit_rows(self, col: _Col, a: np.ndarray, what: str, code: str) -> np.ndarray:
+        """Rows of ``a`` normalized (extreme lengths rescaled first); zero rows are an error,
+        rows whose authored length is not 1 a finding."""
+        m = np.abs(a).max(axis=1) if len(a) else np.empty(0)
+        zero = m == 0
+        if zero.any():
+            i = int(np.argmax(zero))
+            d = self.sample_def[col.samples[i]]
+            r = col.rels[i]
+            raise self._err(d, r, f"{_label(r)}: found a zero {what}, expected a non-zero {what}")
+        s = a / m[:, None]
+        n = np.sqrt(np.einsum("ij,ij->i", s, s))
+        length = m * n
+        for i in np.flatnonzero(np.abs(length - 1.0) > UNIT_TOL).tolist():
+            d = self.sample_def[col.samples[i]]
+            r = col.rels[i]
+            self.pending.append(
+                (
+                    d,
+                    self._yp(d) + r,
+                    code,
+                    f"{_label(r)}: authored {what} has "
+                    f"length {_fmt(float(length[i]))}, not 1: normalized",
+                )
+            )
+        return s / n[:, None]
+
+    def _evaluate(self) -> tuple[np.ndarray, dict[int, Track], list[list[Op]]]:
+        """Local matrices of every def (TRS in one vectorized call), tracks, op lists."""
+        defs = self.defs
+        n = len(self.sample_def)
+        T = np.zeros((n, 3))
+        Q = np.zeros((n, 4))
+        Q[:, 0] = 1.0
+        S = np.ones((n, 3))
+        P = np.zeros((n, 3))
+        for col, arr in ((self.T, T), (self.S, S), (self.P, P)):
+            if col.vals:
+                arr[np.asarray(col.samples, dtype=np.int64)] = self._array(col, 3)
+        rvals: dict[Any, Any] = {}
+        for key, col in self.rgroups.items():
+            a = self._array(col, 3)
+            if key[0] == "r":
+                q = euler_quat_about_xyz(a, key[1])
+            else:
+                q = quat_from_euler(a, key[1], degrees=True)
+            Q[np.asarray(col.samples, dtype=np.int64)] = q
+            rvals[key] = a.tolist()
+        if self.orient.vals:
+            col = self.orient
+            unit = self._unit_rows(col, self._array(col, 4), "quaternion", "non-unit-quaternion")
+            Q[np.asarray(col.samples, dtype=np.int64)] = unit
+            rvals[("o",)] = unit.tolist()
+        if self.axis.vals:
+            col = self.axis
+            unit = self._unit_rows(col, self._array(col, 3), "axis", "non-unit-axis")
+            Q[np.asarray(col.samples, dtype=np.int64)] = quat_from_axis_angle(
+                unit, np.asarray(self.angles), degrees=True
+            )
+            rvals[("a",)] = unit.tolist()
+        with np.errstate(over="ignore", invalid="ignore"):  # non-finite results: error below
+            M = trs_matrices(T, Q, S, P) if n else np.empty((0, 4, 4))
+
+        samples = np.fromiter((rec.sample for rec in defs), dtype=np.int64, count=len(defs))
+        def_local = np.empty((len(defs), 4, 4))
+        has = samples >= 0
+        def_local[has] = M[samples[has]]
+        ops_defs = np.flatnonzero(~has)
+        if len(ops_defs):
+            lists = [_leaf_ops(defs[d].ops) for d in ops_defs.tolist()]  # type: ignore[arg-type]
+            def_local[ops_defs] = ops_matrices(lists)
+        bad = ~np.isfinite(def_local).all(axis=(1, 2))
+        if bad.any():
+            d = int(np.argmax(bad))
+            raise self._err(
+                d,
+                (),
+                f"frame `{defs[d].name}`: its local matrix is not finite "
+                "(the numbers overflow): expected numbers of moderate size",
+            )
+
+        tracks: dict[int, Track] = {}
+        Tl = T.tolist()
+        Sl = S.tolist()
+        Pl = P.tolist()
+        rot_ref = self.rot_ref
+        angles = self.angles
+        locator = self.locator
+        def_ops: list[list[Op]] = []
+        append = def_ops.append
+        for d, rec in enumerate(defs):
+            if rec.form == "ops":
+                append(rec.ops)  # type: ignore[arg-type]
+                continue
+            s = rec.sample
+            mask = rec.mask
+            rop = None
+            if mask & 2:
+                key, i, rel = rot_ref[s]
+                tag = key[0]
+                src = _Where(locator, d, rel)
+                if tag == "r":
+                    value: Any = tuple(rvals[key][i])
+                    rop = Op("rotate_" + key[1], value, source=src)  # type: ignore[arg-type]
+                elif tag == "e":
+                    value = {"angles": tuple(rvals[key][i]), "seq": key[1]}
+                    rop = Op("euler", value, source=src)  # type: ignore[arg-type]
+                elif tag == "o":
+                    rop = Op("orient", tuple(rvals[key][i]), source=src)  # type: ignore[arg-type]
+                else:
+                    value = {"axis": tuple(rvals[key][i]), "angle": angles[i]}
+                    rop = Op("axis_angle", value, source=src)  # type: ignore[arg-type]
+            append(
+                _trs_ops(
+                    tuple(Tl[s]) if mask & 1 else None,
+                    rop,
+                    tuple(Sl[s]) if mask & 4 else None,
+                    tuple(Pl[s]) if mask & 8 else None,
+                )
+            )
+            if rec.track is not None:
+                k, times, mask = rec.track
+                sl = slice(s, s + k)
+                tracks[d] = Track(
+                    times=np.asarray(times, dtype=np.float64),
+                    translate=T[sl].copy() if mask & 1 else None,
+                    rotation=Q[sl].copy() if mask & 2 else None,
+                    scale=S[sl].copy() if mask & 4 else None,
+                    pivot=P[sl].copy() if mask & 8 else None,
+                )
+        return def_local, tracks, def_ops
