@@ -590,6 +590,9 @@ out = {
     "children": [scene.children(n - 2), scene.children(n - 1), scene.children(0)],
     "path_len": len(scene.frames[-1].path),
     "path_ok": scene.frames[-1].path == deepest and scene.path(3) == "/n0/n1/n2/n3",
+    "findings": len(scene.findings),
+    "finding_last": [f.frame for f in scene.findings[-1:]],
+    "finding_first_len": [len(f.frame) for f in scene.findings[:1]],
     "total_s": time.perf_counter() - t0,
     "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
 }
@@ -597,20 +600,24 @@ print(json.dumps(out))
 """
 
 
-def test_flat_chain_100000_levels_loads_as_a_scene(tmp_path):
+@pytest.mark.parametrize("meshes", [False, True], ids=["plain", "missing-meshes"])
+def test_flat_chain_100000_levels_loads_as_a_scene(tmp_path, meshes):
     # Every frame's parent is the previous one, written last-first (all forward references).
     # The paths of a 100,000-level chain would total ~3.5·10^10 characters if every frame
     # held its own: the child process runs under a 4 GB address-space limit, so a reader that
-    # builds them fails here instead of swapping the machine.
+    # builds them fails here instead of swapping the machine. With a missing mesh on every
+    # frame, every level has a finding naming its frame: those paths too must not be built
+    # at load time.
     import json
     import subprocess
     import sys
 
     n = 100_000
+    mesh = ", mesh: m.obj" if meshes else ""
     lines = ["frames:"]
-    lines += [f"  - {{name: n{k}, parent: n{k - 1}, translate: [0, 0, 1]}}" for k in
+    lines += [f"  - {{name: n{k}, parent: n{k - 1}, translate: [0, 0, 1]{mesh}}}" for k in
               range(n - 1, 0, -1)]  # fmt: skip
-    lines.append("  - {name: n0, translate: [0, 0, 1]}")
+    lines.append(f"  - {{name: n0, translate: [0, 0, 1]{mesh}}}")
     file = write(tmp_path, "\n".join(lines) + "\n")
     run = subprocess.run(
         [sys.executable, "-c", _CHAIN_CHILD, str(n), str(file)],
@@ -632,10 +639,15 @@ def test_flat_chain_100000_levels_loads_as_a_scene(tmp_path):
     assert got["children"] == [[n - 1], [], [1]]
     assert got["path_ok"]
     assert got["path_len"] == sum(len(f"/n{k}") for k in range(n))  # ~690 KB
+    # findings in file order: the first is on the deepest frame, the last on n0
+    assert got["findings"] == (n if meshes else 0)
+    if meshes:
+        assert got["finding_last"] == ["/n0"]
+        assert got["finding_first_len"] == [got["path_len"]]
     # measured on the 2-core test machine: load ~2.2 s, ~300 MB peak (the parsed YAML
     # included); generous bounds, still far below the O(depth²) paths
-    assert got["total_s"] < 20, got
-    assert got["maxrss_mb"] < 1500, got
+    assert got["total_s"] < 30, got
+    assert got["maxrss_mb"] < 1000, got
 
 
 def test_flat_chain_loads_as_a_scene(tmp_path):

@@ -1,5 +1,6 @@
 """Load-time findings: missing mesh files, non-unit quaternions and axes as authored,
-each located ``FILE:LINE:COL`` and naming its frame."""
+each located ``FILE:LINE:COL`` and naming its frame (the path joined on first use: a
+finding on every level of a chain d levels deep would otherwise hold O(d²) characters)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,48 @@ from typing import Any
 
 from ...scene.model import Finding, Scene
 from .schema import _show, _Values
+
+
+class _LazyFinding(Finding):
+    """A Finding whose ``frame`` path is joined from its scene on first access. It equals,
+    hashes, prints and pickles as the plain Finding."""
+
+    @property  # type: ignore[override]
+    def frame(self) -> str | None:
+        d = self.__dict__
+        at = d.pop("_at", None)
+        if at is not None:
+            d["_frame"] = at[0].path(at[1])
+        return d["_frame"]  # type: ignore[no-any-return]
+
+    @frame.setter
+    def frame(self, value: str | None) -> None:
+        self.__dict__["_frame"] = value
+
+    def _fields(self) -> tuple[Any, ...]:
+        return (self.code, self.message, self.frame, self.file, self.line, self.col)
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, Finding):
+            return self._fields() == (
+                other.code, other.message, other.frame, other.file, other.line, other.col
+            )  # fmt: skip
+        return NotImplemented
+
+    __hash__ = Finding.__hash__
+
+    def __repr__(self) -> str:
+        return "Finding(" + Finding.__repr__(self).partition("(")[2]
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (Finding, self._fields())
+
+
+def _finding(code: str, message: str, scene: Scene, frame: int, where: tuple) -> Finding:
+    f = _LazyFinding(code, message, None, *where)
+    if frame >= 0:
+        f.__dict__["_at"] = (scene, frame)
+    return f
 
 
 class _Findings(_Values):
@@ -20,8 +63,7 @@ class _Findings(_Values):
 
         def add(code: str, message: str, frame: int, path: tuple[Any, ...]) -> None:
             line, col = self.doc.loc(path)
-            where = scene.path(frame) if frame >= 0 else None
-            out.append((line, col, Finding(code, message, where, file, line, col)))
+            out.append((line, col, _finding(code, message, scene, frame, (file, line, col))))
 
         for d, path, code, message in self.pending:
             add(code, message, self.first_out[d], path)
