@@ -932,3 +932,96 @@ def test_floats_round_trip_exactly():
         assert doc.data["v"] == xs
         assert all(type(v) is float for v in doc.data["v"])
     assert math.isnan(load_yaml("a: .nan\n", "t").data["a"])
+
+
+# --------------------------------------------------------------------------------------
+# The fast path on big scenes: the `frames` items parsed in chunks
+# --------------------------------------------------------------------------------------
+
+
+def _items(template: str, n: int = 60) -> str:
+    return "".join(template.format(i=i) for i in range(n))
+
+
+CHUNKED = {
+    "items at 2": "xformtree: 1\nframes:\n"
+    + _items("  - name: n{i}\n    translate: [{i}, 0.5, -2]\n    mesh: m/{i}.obj\n")
+    + "up_axis: Z\n",
+    "items at 0, comments and blank lines": "frames:\n# first\n"
+    + _items("- name: n{i}\n\n  # note {i}\n  rotate: [0, {i}, 0]\n")
+    + "# the end\n",
+    "items on the next line, prototypes after": "frames:\n"
+    + _items("  -\n    name: n{i}\n    ops:\n      - rotate_x: {i}\n")
+    + "prototypes:\n  w:\n    mesh: w.obj\n",
+    "block scalars and multi-line flow": "frames:\n"
+    + _items("  - name: n{i}\n    note: |-\n      - {i}\n      - x\n    v: [1,\n      2]\n"),
+    "flow items": "frames:\n" + _items("  - {{name: n{i}, translate: [{i}, 0, 0]}}\n"),
+}
+NOT_CHUNKED = {
+    "a quoted multi-line scalar": "frames:\n" + _items("  - name: n{i}\n    note: 'a\n  - b'\n"),
+    "a plain scalar with a bracket": "frames:\n" + _items("  - name: n{i}\n    mesh: a[{i}.obj\n"),
+    "two frames keys": "frames:\n" + _items("  - name: n{i}\n") + "frames:\n",
+    "a nested frames list only": "scene:\n  frames:\n" + _items("    - name: n{i}\n"),
+}
+
+
+def _count_parts(monkeypatch) -> list[int]:
+    parts: list[int] = []
+    real = fastpath._one_part
+
+    def spy(ryml, body, leading):
+        parts.append(len(body))
+        return real(ryml, body, leading)
+
+    monkeypatch.setattr(fastpath, "_one_part", spy)
+    monkeypatch.setattr(fastpath, "CHUNK_BYTES", 256)
+    return parts
+
+
+@pytest.mark.parametrize("name", list(CHUNKED))
+def test_frames_items_parsed_in_chunks_give_the_same_data(monkeypatch, name):
+    src = CHUNKED[name]
+    exact_doc = load_yaml(src, "t.yaml", fast=False)
+    parts = _count_parts(monkeypatch)
+    doc = load_yaml(src, "t.yaml", fast=True)
+    assert doc.loader == "fast", doc.declined
+    assert same(doc.data, exact_doc.data)
+    assert same(doc.data, csafe(src))  # the same data PyYAML reads (no 1.1/1.2 differences)
+    assert len(parts) > 3  # the rest, then several chunks
+    assert doc.loc(("frames", 59)) == exact_doc.loc(("frames", 59))
+
+
+@pytest.mark.parametrize("name", list(NOT_CHUNKED))
+def test_frames_lists_that_cannot_be_split_are_parsed_whole(monkeypatch, name):
+    src = NOT_CHUNKED[name]
+    exact_doc = None
+    try:
+        exact_doc = load_yaml(src, "t.yaml", fast=False)
+    except XformtreeError as e:
+        exact_error = (e.line, e.col, e.message)
+    parts = _count_parts(monkeypatch)
+    if exact_doc is None:
+        with pytest.raises(XformtreeError) as ei:
+            load_yaml(src, "t.yaml", fast=True)
+        assert (ei.value.line, ei.value.col, ei.value.message) == exact_error
+        return
+    doc = load_yaml(src, "t.yaml", fast=True)
+    assert same(doc.data, exact_doc.data)
+    assert len(parts) <= 1  # whole, or declined before rapidyaml
+
+
+def test_chunked_random_scenes_match_the_exact_loader(monkeypatch):
+    spec = importlib.util.spec_from_file_location(
+        "yaml_load", Path(__file__).parents[1] / "bench" / "yaml_load.py"
+    )
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    parts = _count_parts(monkeypatch)
+    monkeypatch.setattr(fastpath, "CHUNK_BYTES", 4096)
+    for seed in range(3):
+        src = bench.generate_scene(400, seed=seed)
+        doc = load_yaml(src, "t.yaml", fast=True)
+        assert doc.loader == "fast", doc.declined
+        assert same(doc.data, load_yaml(src, "t.yaml", fast=False).data)
+    assert len(parts) > 3 * 5

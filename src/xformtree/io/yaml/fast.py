@@ -18,7 +18,7 @@ import yaml
 
 from .exact import _CParser, _nesting_limit
 
-__all__ = ["FAST_DEPTH"]
+__all__ = ["CHUNK_BYTES", "FAST_DEPTH"]
 
 
 class _Decline(Exception):
@@ -224,9 +224,30 @@ def _fast_load(src: bytes) -> tuple[Any, str | None]:
     why = _libyaml_accepts(src)
     if why is not None:
         return None, why
+    if len(body) >= 2 * CHUNK_BYTES and not leading:
+        parts = _frames_parts(body)
+        if parts is not None:
+            data, why = _chunked(ryml, body, *parts)
+            if why is None or why != _NO_SPLIT:
+                return data, why
+    return _one_part(ryml, body, leading)
+
+
+def _node_estimate(body: bytes) -> int:
+    """About 1.5x the nodes rapidyaml makes of ``body`` (one per line, flow element and
+    collection, two per block sequence item)."""
+    n = body.count(b"\n") + body.count(b",") + body.count(b"- ")
+    n += 2 * (body.count(b"[") + body.count(b"{"))
+    return n + n // 2 + 64
+
+
+def _one_part(ryml: Any, body: bytes, leading: bool) -> tuple[Any, str | None]:
+    """rapidyaml -> JSON -> data for one document (rules 4 to 7 of :func:`_fast_load`)."""
     try:
         with _ryml_lock, _quiet_stderr():
-            tree = ryml.parse_in_arena(body)
+            tree = ryml.Tree()
+            tree.reserve(_node_estimate(body))  # growing the tree costs more than parsing
+            ryml.parse_in_arena(body, tree=tree)
             node = tree.root_id()
             if leading:  # `--- …`: a stream of one document
                 if not tree.is_stream(node) or tree.num_children(node) != 1:
@@ -274,3 +295,85 @@ def _fast_load(src: bytes) -> tuple[Any, str | None]:
         # decides
         return None, "the document is a scalar"
     return data, None
+
+
+# --------------------------------------------------------------------------------------
+# Big scenes: the top-level `frames:` block sequence in chunks
+
+
+#: Sources of at least twice this size have the items of their top-level ``frames:`` block
+#: sequence parsed in chunks of about this many bytes (one rapidyaml tree per chunk: the
+#: tree of a whole 100 MB file takes ~2 GB, and growing it costs more than parsing).
+CHUNK_BYTES = 4 << 20
+
+_NO_SPLIT = "the frames list cannot be split"
+_FRAMES_KEY = re.compile(rb"^frames:[ ]*(?:#[^\n]*)?\n", re.MULTILINE)
+
+
+def _frames_parts(body: bytes) -> tuple[int, int, list[int]] | None:
+    """(start, end, item starts) of the items of the top-level ``frames:`` block sequence,
+    or None when the text is not laid out so that they can be parsed apart.
+
+    The text has passed libyaml's parser and :func:`_source_decline` (no anchors, tags,
+    tabs, several documents). A line at the items' indentation k starting with ``- `` is
+    then a new item, whatever came before: block scalars and multi-line plain scalars of an
+    item are indented deeper than k, and libyaml allows no block entry inside a flow
+    collection. What could still span items, a multi-line quoted scalar or flow collection,
+    is ruled out: no quote in the items, brackets balanced in each chunk.
+    """
+    keys = _FRAMES_KEY.findall(body)
+    if len(keys) != 1:
+        return None
+    m = _FRAMES_KEY.search(body)
+    assert m is not None
+    start = _NOTHING.match(body, m.end()).end()  # type: ignore[union-attr]
+    first = re.compile(rb"( *)-[ \n]").match(body, start)
+    if first is None:
+        return None
+    k = len(first.group(1))
+    item = b" " * k + rb"-[ \n]"
+    ends = re.compile(rb"\n(?!" + item + b"|" + b" " * (k + 1) + rb"| *(?:#|\n|\Z))")
+    e = ends.search(body, start)
+    end = len(body) if e is None else e.start() + 1
+    if body.find(b'"', start, end) >= 0 or body.find(b"'", start, end) >= 0:
+        return None
+    starts = [start]
+    next_item = re.compile(rb"\n" + item)
+    target = start + CHUNK_BYTES
+    while target < end - CHUNK_BYTES // 2:
+        n = next_item.search(body, target, end)
+        if n is None:
+            break
+        starts.append(n.start() + 1)
+        target = n.start() + 1 + CHUNK_BYTES
+    if len(starts) < 2:
+        return None
+    return start, end, starts
+
+
+def _chunked(
+    ryml: Any, body: bytes, start: int, end: int, starts: list[int]
+) -> tuple[Any, str | None]:
+    """The document with its frames items parsed chunk by chunk: the rest (``frames:``
+    then null) as one document, each chunk as a sequence; ``(None, _NO_SPLIT)`` when a part
+    is not what the split promised (the caller parses the whole text instead)."""
+    pairs = list(zip(starts, [*starts[1:], end], strict=True))
+    for a, b in pairs:
+        brackets = body.count(b"[", a, b) - body.count(b"]", a, b)
+        if brackets or body.count(b"{", a, b) != body.count(b"}", a, b):
+            return None, _NO_SPLIT
+    head, why = _one_part(ryml, body[:start] + body[end:], False)
+    if why is not None:
+        return None, why
+    if type(head) is not dict or "frames" not in head or head["frames"] is not None:
+        return None, _NO_SPLIT
+    items: list[Any] = []
+    for a, b in pairs:
+        part, why = _one_part(ryml, body[a:b], False)
+        if why is not None:
+            return None, why
+        if type(part) is not list:
+            return None, _NO_SPLIT
+        items += part
+    head["frames"] = items
+    return head, None
