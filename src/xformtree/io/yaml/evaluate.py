@@ -128,9 +128,17 @@ class _Evaluation(_Values):
         Q[:, 0] = 1.0
         S = np.ones((n, 3))
         P = np.zeros((n, 3))
+        # per channel, the value tuples of the samples that author it (None elsewhere)
+        rows: list[list[Any]] = []
         for col, arr in ((self.T, T), (self.S, S), (self.P, P)):
+            tuples: list[Any] = [None] * n
             if col.vals:
-                arr[np.asarray(col.samples, dtype=np.int64)] = self._array(col, 3)
+                a = self._array(col, 3)
+                col.vals = []  # the authored lists are not needed any more
+                arr[np.asarray(col.samples, dtype=np.int64)] = a
+                for s, row in zip(col.samples, map(tuple, a.tolist()), strict=True):
+                    tuples[s] = row
+            rows.append(tuples)
         rvals: dict[Any, Any] = {}
         for key, col in self.rgroups.items():
             a = self._array(col, 3)
@@ -174,9 +182,7 @@ class _Evaluation(_Values):
             )
 
         tracks: dict[int, Track] = {}
-        Tl = T.tolist()
-        Sl = S.tolist()
-        Pl = P.tolist()
+        Tl, Sl, Pl = rows
         rot_ref = self.rot_ref
         angles = self.angles
         locator = self.locator
@@ -206,10 +212,10 @@ class _Evaluation(_Values):
                     rop = Op("axis_angle", value, source=src)  # type: ignore[arg-type]
             append(
                 _trs_ops(
-                    tuple(Tl[s]) if mask & 1 else None,
+                    Tl[s] if mask & 1 else None,
                     rop,
-                    tuple(Sl[s]) if mask & 4 else None,
-                    tuple(Pl[s]) if mask & 8 else None,
+                    Sl[s] if mask & 4 else None,
+                    Pl[s] if mask & 8 else None,
                 )
             )
             if rec.track is not None:

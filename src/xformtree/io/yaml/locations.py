@@ -61,6 +61,14 @@ class YamlDoc:
         assert self._root_pos is not None
         return self._exact, self._root_pos, self._shadows
 
+    def drop_data(self) -> None:
+        """Forget ``data`` (for a reader done with it). Locations stay available: a document
+        from the fast path recomputes them from its text; the exact loader's keep the
+        containers their positions are keyed by."""
+        self.data = None
+        if self._shadows is None:
+            self._exact = None
+
     def loc(self, path: Path = (), *, key: bool = False) -> tuple[int, int]:
         """1-based (line, col) of the value at `path` (mapping keys and list indices from
         the root; ``()`` is the root), or of the mapping key itself with ``key=True``.

@@ -65,9 +65,13 @@ class _Reader(_Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Findings)
     """One load: structure (entries, prototypes, parents), numbers -> matrices, then the
     frames in output order."""
 
-    def read(self) -> Scene:
-        """The whole load: structure, then numbers -> matrices, then the Frame objects."""
+    def read(self, *, drop_data: bool = False) -> Scene:
+        """The whole load: structure, then numbers -> matrices, then the Frame objects.
+        ``drop_data``: the document is the reader's own, its data is not needed after the
+        structure pass (freed before the matrices and frames are made)."""
         def_of, parents = self.structure()
+        if drop_data:
+            self.doc.drop_data()
         def_local, tracks, def_ops = self._evaluate()
         frames_out = self._frames(def_of, parents, def_ops, tracks)
         if def_of:
@@ -264,12 +268,16 @@ def scene_from_yaml(doc: YamlDoc, base_dir: str | os.PathLike[str]) -> Scene:
     XformtreeError located in the document for anything SPEC.md calls an error; missing
     mesh files and non-unit quaternions or axes as authored are ``Scene.findings``.
     """
+    return _read(doc, base_dir, drop_data=False)
+
+
+def _read(doc: YamlDoc, base_dir: str | os.PathLike[str], *, drop_data: bool) -> Scene:
     # The load makes millions of small objects and no reference cycles: the cyclic
     # collector would only rescan the parsed document over and over.
     enabled = gc.isenabled()
     gc.disable()
     try:
-        return _Reader(doc, Path(base_dir)).read()
+        return _Reader(doc, Path(base_dir)).read(drop_data=drop_data)
     finally:
         if enabled:
             gc.enable()
@@ -278,4 +286,4 @@ def scene_from_yaml(doc: YamlDoc, base_dir: str | os.PathLike[str]) -> Scene:
 def load_yaml_scene(path: str | os.PathLike[str]) -> Scene:
     """Read a YAML scene file; mesh paths in it are relative to its folder."""
     doc = load_yaml_file(path)
-    return scene_from_yaml(doc, Path(path).parent)
+    return _read(doc, Path(path).parent, drop_data=True)
