@@ -234,11 +234,10 @@ def _fast_load(src: bytes) -> tuple[Any, str | None]:
 
 
 def _node_estimate(body: bytes) -> int:
-    """About 1.5x the nodes rapidyaml makes of ``body`` (one per line, flow element and
-    collection, two per block sequence item)."""
+    """About the number of nodes rapidyaml makes of ``body``, a little over (one per line,
+    flow element and collection, two per block sequence item)."""
     n = body.count(b"\n") + body.count(b",") + body.count(b"- ")
-    n += 2 * (body.count(b"[") + body.count(b"{"))
-    return n + n // 2 + 64
+    return n + 2 * (body.count(b"[") + body.count(b"{")) + 64
 
 
 def _one_part(ryml: Any, body: bytes, leading: bool) -> tuple[Any, str | None]:
@@ -307,7 +306,7 @@ def _one_part(ryml: Any, body: bytes, leading: bool) -> tuple[Any, str | None]:
 CHUNK_BYTES = 4 << 20
 
 _NO_SPLIT = "the frames list cannot be split"
-_FRAMES_KEY = re.compile(rb"^frames:[ ]*(?:#[^\n]*)?\n", re.MULTILINE)
+_FRAMES_KEY = re.compile(rb"frames:[ ]*(?:#[^\n]*)?\n")
 
 
 def _frames_parts(body: bytes) -> tuple[int, int, list[int]] | None:
@@ -321,11 +320,12 @@ def _frames_parts(body: bytes) -> tuple[int, int, list[int]] | None:
     collection. What could still span items, a multi-line quoted scalar or flow collection,
     is ruled out: no quote in the items, brackets balanced in each chunk.
     """
-    keys = _FRAMES_KEY.findall(body)
-    if len(keys) != 1:
+    at = 0 if body.startswith(b"frames:") else body.find(b"\nframes:") + 1
+    if at == 0 and not body.startswith(b"frames:") or body.find(b"\nframes:", at) >= 0:
+        return None  # no top-level `frames:` key, or more than one
+    m = _FRAMES_KEY.match(body, at)
+    if m is None:
         return None
-    m = _FRAMES_KEY.search(body)
-    assert m is not None
     start = _NOTHING.match(body, m.end()).end()  # type: ignore[union-attr]
     first = re.compile(rb"( *)-[ \n]").match(body, start)
     if first is None:
