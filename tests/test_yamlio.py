@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import os
 import random
 import time
 from pathlib import Path
@@ -24,6 +25,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from xformtree.errors import XformtreeError
+from xformtree.io.yaml import exact
+from xformtree.io.yaml import fast as fastpath
 from xformtree.io.yaml import parser as yamlio
 from xformtree.io.yaml.parser import YamlDoc, load_yaml, load_yaml_file, resolve_plain
 
@@ -645,8 +648,29 @@ def test_deep_flow_nesting_is_refused_in_bounded_time():
     assert ei.value.line == 1 and 10_000 < ei.value.col < 30_000
 
 
+@pytest.mark.parametrize("shape", ["list", "mapping"])
+def test_deep_flow_nesting_is_refused_at_a_depth_independent_of_the_file_size(shape):
+    """The superlinear part of libyaml's scan (flow levels past the fast path's 64) is
+    bounded by a constant: a 5 MB file a million levels deep is refused at the same level
+    as a 60 kB one, in a fraction of a second, not after scanning ~2x deeper for each
+    doubling of its size."""
+    if shape == "list":
+        small, big = "[" * 30000 + "]" * 30000, "[" * 10**6 + "]" * 10**6
+    else:
+        small, big = "{a: " * 12000 + "1" + "}" * 12000, "{a: " * 10**6 + "1" + "}" * 10**6
+    where = []
+    for src in (small, big):
+        t0 = time.perf_counter()
+        with pytest.raises(XformtreeError) as ei:
+            load_yaml(src + "\n", "deep.yaml")
+        assert time.perf_counter() - t0 < 5.0  # generous: ~0.4 s here
+        assert "flow collections nested too deeply" in ei.value.message
+        where.append((ei.value.line, ei.value.col, ei.value.message))
+    assert where[0] == where[1]
+
+
 def test_nesting_limit(monkeypatch):
-    monkeypatch.setattr(yamlio, "MAX_DEPTH", 50)
+    monkeypatch.setattr(exact, "MAX_DEPTH", 50)
     ok = "".join("  " * i + "a:\n" for i in range(49)) + "  " * 49 + "b: 1\n"  # 50 maps
     assert load_yaml(ok, "t.yaml").data is not None
     deep = "".join("  " * i + "a:\n" for i in range(50)) + "  " * 50 + "b: 1\n"  # 51
@@ -657,7 +681,7 @@ def test_nesting_limit(monkeypatch):
 
 
 def test_libyaml_nesting_limit_is_restored():
-    api = yamlio._NEST_API
+    api = exact._NEST_API
     if api is None:
         pytest.skip("libyaml without a nesting limit")
     before = api[0]()
@@ -843,8 +867,58 @@ def test_load_yaml_file(tmp_path):
     assert (ei.value.file, ei.value.line, ei.value.col) == (str(p), 2, 4)
 
 
+@pytest.mark.parametrize("kind", ["zero", "urandom", "fifo", "directory"])
+def test_only_regular_files_are_read(tmp_path, kind):
+    """Devices, FIFOs and directories are refused before a byte is read (a FIFO without
+    a writer would block a plain open(); /dev/zero would be read forever)."""
+    p = tmp_path / "scene.yaml"
+    if kind in ("zero", "urandom"):
+        p.symlink_to(f"/dev/{kind}")
+        what = "a device"
+    elif kind == "fifo":
+        os.mkfifo(p)
+        what = "a FIFO"
+    else:
+        p.mkdir()
+        what = "a directory"
+    t0 = time.perf_counter()
+    with pytest.raises(XformtreeError) as ei:
+        load_yaml_file(p)
+    assert time.perf_counter() - t0 < 5.0
+    assert ei.value.file == str(p) and ei.value.line is None
+    assert ei.value.message == f"not a regular file ({what}): expected a YAML file"
+
+
+def test_a_symlink_to_a_regular_file_is_read(tmp_path):
+    (tmp_path / "real.yaml").write_text("a: [1, 2]\n")
+    link = tmp_path / "link.yaml"
+    link.symlink_to(tmp_path / "real.yaml")
+    assert load_yaml_file(link).data == {"a": [1, 2]}
+
+
+def test_files_over_the_size_limit_are_refused_unread(tmp_path, monkeypatch):
+    p = tmp_path / "big.yaml"
+    p.write_bytes(b"a: 1\n" * 100)  # 500 bytes
+    assert yamlio.read_source(p, limit=500) == b"a: 1\n" * 100
+    with pytest.raises(XformtreeError) as ei:
+        yamlio.read_source(p, limit=499)
+    assert ei.value.file == str(p)
+    assert ei.value.message == "file larger than 499 bytes: refused"
+    monkeypatch.setattr(yamlio, "MAX_FILE_BYTES", 100)
+    with pytest.raises(XformtreeError, match="file larger than 100 bytes"):
+        load_yaml_file(p)
+    p.write_bytes(b"a: 1\n")
+    assert load_yaml_file(p).data == {"a": 1}
+    assert "536,870,912 bytes (512 MiB)" in str(yamlio._too_big("f", 512 << 20))
+
+
+def test_missing_file_is_an_os_error(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        load_yaml_file(tmp_path / "missing.yaml")
+
+
 def test_fast_path_without_rapidyaml(monkeypatch):
-    monkeypatch.setattr(yamlio, "_ryml", False)
+    monkeypatch.setattr(fastpath, "_ryml", False)
     doc = load_yaml("a: 1\n", "t.yaml", fast=True)
     assert doc.loader == "exact" and doc.declined == "rapidyaml is not installed"
     assert doc.data == {"a": 1}
@@ -858,3 +932,96 @@ def test_floats_round_trip_exactly():
         assert doc.data["v"] == xs
         assert all(type(v) is float for v in doc.data["v"])
     assert math.isnan(load_yaml("a: .nan\n", "t").data["a"])
+
+
+# --------------------------------------------------------------------------------------
+# The fast path on big scenes: the `frames` items parsed in chunks
+# --------------------------------------------------------------------------------------
+
+
+def _items(template: str, n: int = 60) -> str:
+    return "".join(template.format(i=i) for i in range(n))
+
+
+CHUNKED = {
+    "items at 2": "xformtree: 1\nframes:\n"
+    + _items("  - name: n{i}\n    translate: [{i}, 0.5, -2]\n    mesh: m/{i}.obj\n")
+    + "up_axis: Z\n",
+    "items at 0, comments and blank lines": "frames:\n# first\n"
+    + _items("- name: n{i}\n\n  # note {i}\n  rotate: [0, {i}, 0]\n")
+    + "# the end\n",
+    "items on the next line, prototypes after": "frames:\n"
+    + _items("  -\n    name: n{i}\n    ops:\n      - rotate_x: {i}\n")
+    + "prototypes:\n  w:\n    mesh: w.obj\n",
+    "block scalars and multi-line flow": "frames:\n"
+    + _items("  - name: n{i}\n    note: |-\n      - {i}\n      - x\n    v: [1,\n      2]\n"),
+    "flow items": "frames:\n" + _items("  - {{name: n{i}, translate: [{i}, 0, 0]}}\n"),
+}
+NOT_CHUNKED = {
+    "a quoted multi-line scalar": "frames:\n" + _items("  - name: n{i}\n    note: 'a\n  - b'\n"),
+    "a plain scalar with a bracket": "frames:\n" + _items("  - name: n{i}\n    mesh: a[{i}.obj\n"),
+    "two frames keys": "frames:\n" + _items("  - name: n{i}\n") + "frames:\n",
+    "a nested frames list only": "scene:\n  frames:\n" + _items("    - name: n{i}\n"),
+}
+
+
+def _count_parts(monkeypatch) -> list[int]:
+    parts: list[int] = []
+    real = fastpath._one_part
+
+    def spy(ryml, body, leading):
+        parts.append(len(body))
+        return real(ryml, body, leading)
+
+    monkeypatch.setattr(fastpath, "_one_part", spy)
+    monkeypatch.setattr(fastpath, "CHUNK_BYTES", 256)
+    return parts
+
+
+@pytest.mark.parametrize("name", list(CHUNKED))
+def test_frames_items_parsed_in_chunks_give_the_same_data(monkeypatch, name):
+    src = CHUNKED[name]
+    exact_doc = load_yaml(src, "t.yaml", fast=False)
+    parts = _count_parts(monkeypatch)
+    doc = load_yaml(src, "t.yaml", fast=True)
+    assert doc.loader == "fast", doc.declined
+    assert same(doc.data, exact_doc.data)
+    assert same(doc.data, csafe(src))  # the same data PyYAML reads (no 1.1/1.2 differences)
+    assert len(parts) > 3  # the rest, then several chunks
+    assert doc.loc(("frames", 59)) == exact_doc.loc(("frames", 59))
+
+
+@pytest.mark.parametrize("name", list(NOT_CHUNKED))
+def test_frames_lists_that_cannot_be_split_are_parsed_whole(monkeypatch, name):
+    src = NOT_CHUNKED[name]
+    exact_doc = None
+    try:
+        exact_doc = load_yaml(src, "t.yaml", fast=False)
+    except XformtreeError as e:
+        exact_error = (e.line, e.col, e.message)
+    parts = _count_parts(monkeypatch)
+    if exact_doc is None:
+        with pytest.raises(XformtreeError) as ei:
+            load_yaml(src, "t.yaml", fast=True)
+        assert (ei.value.line, ei.value.col, ei.value.message) == exact_error
+        return
+    doc = load_yaml(src, "t.yaml", fast=True)
+    assert same(doc.data, exact_doc.data)
+    assert len(parts) <= 1  # whole, or declined before rapidyaml
+
+
+def test_chunked_random_scenes_match_the_exact_loader(monkeypatch):
+    spec = importlib.util.spec_from_file_location(
+        "yaml_load", Path(__file__).parents[1] / "bench" / "yaml_load.py"
+    )
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    parts = _count_parts(monkeypatch)
+    monkeypatch.setattr(fastpath, "CHUNK_BYTES", 4096)
+    for seed in range(3):
+        src = bench.generate_scene(400, seed=seed)
+        doc = load_yaml(src, "t.yaml", fast=True)
+        assert doc.loader == "fast", doc.declined
+        assert same(doc.data, load_yaml(src, "t.yaml", fast=False).data)
+    assert len(parts) > 3 * 5
