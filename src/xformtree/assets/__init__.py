@@ -1,0 +1,20 @@
+"""Lossless edits of whole asset files (glTF, USD): a transform put above the roots, or
+baked into the geometry, with everything else in the file kept.
+
+Entry point: :func:`edit_asset` (``xformtree.assets.edit``). Every loss a mode cannot
+avoid is a named :class:`Loss` in the returned :class:`EditResult`; ``strict=True`` makes
+any loss an error before anything is written. Importing this package loads nothing heavy:
+pxr is imported only for USD files.
+"""
+
+from .losses import EditResult, Loss
+
+__all__ = ["EditResult", "Loss", "edit_asset", "plan_losses"]
+
+
+def __getattr__(name: str):  # type: ignore[no-untyped-def]
+    if name in ("edit_asset", "plan_losses"):
+        from . import edit
+
+        return getattr(edit, name)
+    raise AttributeError(f"module 'xformtree.assets' has no attribute {name!r}")

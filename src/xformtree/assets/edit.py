@@ -1,0 +1,212 @@
+"""One transform applied to one asset file, the rest of the file kept.
+
+``edit_asset(src, dst, M, mode="root"|"bake", …)`` reads a glTF (``.gltf``/``.glb``) or
+USD (``.usd``/``.usda``/``.usdc``/``.usdz``) file and writes the same kind of file with
+every world-space point p mapped to M·p (M: 4x4, column vectors, affine):
+
+- ``mode="root"`` (the default): the transform is put above the roots (glTF: the roots'
+  own matrices or a new root node; USD: an op on the topmost Xformable prims of the root
+  layer, or the stage metrics with ``metrics``). Everything else is kept.
+- ``mode="bake"`` (glTF): world-space geometry with identity node transforms
+  (:mod:`xformtree.assets.gltf_bake`). ``time`` (seconds) freezes animations and skins.
+
+Losses are returned by name; ``strict=True`` turns any loss into an XformtreeError before
+anything is written. Outputs are written atomically (side files first, the main file
+last) with :mod:`xformtree.io.atomic`.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..errors import XformtreeError
+from ..io import atomic
+from .losses import EditResult, LossLog, raise_if_strict
+
+__all__ = ["GLTF_EXTENSIONS", "USD_EXTENSIONS", "edit_asset", "plan_losses"]
+
+GLTF_EXTENSIONS = (".gltf", ".glb")
+USD_EXTENSIONS = (".usd", ".usda", ".usdc", ".usdz")
+Mode = Literal["root", "bake"]
+_DEFAULT_WRITE = atomic.WriteOptions()
+
+
+def _check_matrix(matrix: ArrayLike) -> np.ndarray:
+    m = np.asarray(matrix, dtype=np.float64)
+    if m.shape != (4, 4):
+        raise XformtreeError(f"Expected `matrix` to have shape (4, 4), got {m.shape}")
+    if not np.all(np.isfinite(m)):
+        raise XformtreeError("the transform has non-finite entries")
+    if not np.allclose(m[3], (0.0, 0.0, 0.0, 1.0), rtol=0, atol=1e-12):
+        raise XformtreeError("the transform is projective (last row is not 0 0 0 1)")
+    if abs(np.linalg.det(m[:3, :3])) < 1e-300:
+        raise XformtreeError("the transform is singular (det = 0)")
+    return m
+
+
+def _run(
+    src: Path,
+    dst: Path,
+    matrix: ArrayLike,
+    *,
+    mode: Mode,
+    time: float | None,
+    flatten: bool,
+    metrics: dict[str, Any] | None,
+    strict: bool,
+    animation: int,
+    write: bool,
+    opts: atomic.WriteOptions,
+) -> EditResult:
+    m = _check_matrix(matrix)
+    ext = src.suffix.lower()
+    if mode not in ("root", "bake"):
+        raise XformtreeError(f"unknown mode {mode!r}: expected root or bake")
+    if dst.suffix.lower() != ext:
+        raise XformtreeError(
+            f"an edited asset keeps its format: {ext} in, {dst.suffix or 'no extension'} out",
+            file=str(dst),
+        )
+    if write and dst.resolve() == src.resolve():
+        raise XformtreeError("the output would overwrite its input", file=str(dst))
+    log = LossLog()
+    if ext in GLTF_EXTENSIONS:
+        outputs = _gltf(
+            src, dst, m, mode, time, flatten, metrics, strict, animation, write, opts, log
+        )
+    elif ext in USD_EXTENSIONS:
+        if mode == "bake":
+            raise XformtreeError(
+                "bake mode is for glTF here; a USD stage is edited in root mode", file=str(src)
+            )
+        if time is not None:
+            log.note("time ignored in root mode: time samples are kept")
+        from .usd_root import usd_root_edit
+
+        # USD root mode loses nothing, so the strict check cannot fail after the write.
+        outputs = usd_root_edit(
+            src, dst, m, log, metrics=metrics, flatten=flatten, write=write, opts=opts
+        )
+        raise_if_strict(log.losses, strict, str(src))
+    else:
+        raise XformtreeError(
+            f"not an asset format this edit knows ({ext or 'no extension'}): expected "
+            + ", ".join(GLTF_EXTENSIONS + USD_EXTENSIONS),
+            file=str(src),
+        )
+    return EditResult(outputs=outputs, losses=list(log.losses), notes=list(log.notes))
+
+
+def _gltf(
+    src: Path,
+    dst: Path,
+    m: np.ndarray,
+    mode: Mode,
+    time: float | None,
+    flatten: bool,
+    metrics: dict[str, Any] | None,
+    strict: bool,
+    animation: int,
+    write: bool,
+    opts: atomic.WriteOptions,
+    log: LossLog,
+) -> list[Path]:
+    from .gltf_doc import read_gltf, write_gltf
+
+    doc = read_gltf(src)
+    if not doc.gltf.get("meshes"):
+        log.note("the file has no mesh")
+    if metrics:
+        log.note(
+            "glTF has no up-axis or unit metadata (always +Y up, metres): applied as a transform"
+        )
+    if mode == "root":
+        from .gltf_root import root_edit
+
+        if time is not None:
+            log.note("time ignored in root mode: animations are kept")
+        if flatten:
+            log.note("flatten ignored in root mode: the hierarchy is kept")
+        root_edit(doc, m, log)
+    else:
+        from .gltf_bake import bake_edit
+
+        bake_edit(doc, m, log, time=time, flatten=flatten, animation=animation)
+    raise_if_strict(log.losses, strict, str(src))
+    if not write:
+        return [dst]
+    return write_gltf(doc, dst, opts)
+
+
+def edit_asset(
+    src: str | os.PathLike[str],
+    dst: str | os.PathLike[str],
+    matrix: ArrayLike,
+    *,
+    mode: Mode = "root",
+    time: float | None = None,
+    flatten: bool = False,
+    metrics: dict[str, Any] | None = None,
+    strict: bool = False,
+    animation: int = 0,
+    write_options: atomic.WriteOptions = _DEFAULT_WRITE,
+) -> EditResult:
+    """Write ``src`` with the transform ``matrix`` applied to ``dst`` (same format).
+
+    ``matrix``: (4, 4), column vectors, affine and invertible; world-space points p of
+    the output are M·p. ``mode``: ``"root"`` or ``"bake"`` (see the module docstring).
+    ``time``: seconds (glTF), freezes animated nodes and skins in bake mode. ``flatten``:
+    glTF bake: every node a root; USD: one flattened layer. ``metrics``: USD only,
+    ``{"upAxis": "Y"|"Z", "metersPerUnit": float}`` authored instead of the matrix (pass
+    it only when the matrix is nothing but that change). ``strict``: any loss is an
+    XformtreeError and nothing is written. ``animation``: which glTF animation ``time``
+    samples. Returns the outputs written, the named losses and notes.
+    """
+    return _run(
+        Path(src),
+        Path(dst),
+        matrix,
+        mode=mode,
+        time=time,
+        flatten=flatten,
+        metrics=metrics,
+        strict=strict,
+        animation=animation,
+        write=True,
+        opts=write_options,
+    )
+
+
+def plan_losses(
+    src: str | os.PathLike[str],
+    matrix: ArrayLike,
+    *,
+    mode: Mode = "root",
+    time: float | None = None,
+    flatten: bool = False,
+    metrics: dict[str, Any] | None = None,
+    animation: int = 0,
+) -> EditResult:
+    """What :func:`edit_asset` would keep and lose, without writing anything (a dry run):
+    ``outputs`` is empty; an edit that would be refused raises the same error."""
+    src = Path(src)
+    result = _run(
+        src,
+        src,
+        matrix,
+        mode=mode,
+        time=time,
+        flatten=flatten,
+        metrics=metrics,
+        strict=False,
+        animation=animation,
+        write=False,
+        opts=_DEFAULT_WRITE,
+    )
+    result.outputs = []
+    return result

@@ -1,0 +1,235 @@
+"""Root mode for USD: the root layer edited, not the stage re-authored.
+
+The output is the input's root layer (every prim spec, property, variant set, metadata,
+sublayer offset and custom datum), plus, on each topmost Xformable prim under the root
+prims (the root prim itself unless it is a Scope or another non-Xformable group), one op
+``xformOp:transform:xformtree`` holding M, inserted first in ``xformOpOrder`` (after any
+``!resetXformStack!``, which keeps its meaning). Points in world space become M·p.
+Sublayers, references and payloads are not opened for writing; relative asset paths are
+re-anchored so they resolve from the output's folder as they did from the input's.
+
+With ``metrics`` (``{"upAxis": "Z", "metersPerUnit": 0.01}``) the stage metadata are set
+instead and no op is authored. ``flatten`` writes the composed stage as one layer (then
+edited the same way). A ``.usdz`` is written as a new package holding the edited layer.
+USD's row-vector matrices are transposed here, in one place.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import XformtreeError
+from ..io import atomic
+from .losses import LossLog
+
+__all__ = ["OP_NAME", "RESET", "usd_root_edit"]
+
+Array = NDArray[np.float64]
+OP_NAME = "xformOp:transform:xformtree"
+RESET = "!resetXformStack!"
+_DEFAULT_WRITE = atomic.WriteOptions()
+
+
+def _open_stage(src: Path) -> Any:
+    from pxr import Tf, Usd
+
+    try:
+        stage = Usd.Stage.Open(str(src))
+    except Tf.ErrorException as e:
+        raise XformtreeError(f"USD cannot open the stage: {e}", file=str(src)) from None
+    if stage is None:
+        raise XformtreeError("USD cannot open the stage", file=str(src))
+    return stage
+
+
+def edit_targets(stage: Any) -> list[Any]:
+    """The topmost Xformable prims under the stage's root prims (classes and over-only
+    prims skipped, non-Xformable groups such as Scope descended into)."""
+    from pxr import UsdGeom
+
+    out: list[Any] = []
+    stack = list(reversed(stage.GetPseudoRoot().GetChildren()))
+    while stack:
+        prim = stack.pop()
+        if prim.IsA(UsdGeom.Xformable):
+            out.append(prim)
+        else:
+            stack.extend(reversed(prim.GetChildren()))
+    return out
+
+
+def _reanchor(layer: Any, src_dir: Path, dst_dir: Path, package: Path | None) -> int:
+    """Rewrite relative asset paths of ``layer`` (authored relative to ``src_dir``) so
+    they resolve from ``dst_dir``; inside a .usdz ``package`` they become
+    package-relative paths. Returns how many changed."""
+    from pxr import UsdUtils
+
+    changed = 0
+    src_dir, dst_dir = src_dir.resolve(), dst_dir.resolve()
+
+    def fix(path: str) -> str:
+        nonlocal changed
+        if not path or "://" in path or path.startswith("`") or "[" in path:
+            return path
+        if os.path.isabs(path):
+            if package is not None:
+                return path
+            new = os.path.relpath(path, dst_dir).replace(os.sep, "/")
+            new = new if new.startswith("../") else "./" + new
+        elif path.startswith(("./", "../")):
+            if package is not None:
+                new = f"{package}[{os.path.normpath(path)}]"
+            elif src_dir == dst_dir:
+                return path
+            else:
+                absolute = os.path.normpath(src_dir / path)
+                new = os.path.relpath(absolute, dst_dir).replace(os.sep, "/")
+                new = new if new.startswith("../") else "./" + new
+        else:  # a search path ("model.usd"): resolved against the anchor first
+            if src_dir == dst_dir and package is None:
+                return path
+            if package is not None:
+                new = f"{package}[{path}]"
+            else:
+                absolute = src_dir / path
+                if not absolute.exists():
+                    return path
+                new = os.path.relpath(absolute, dst_dir).replace(os.sep, "/")
+                new = new if new.startswith("../") else "./" + new
+        if new != path:
+            changed += 1
+        return new
+
+    UsdUtils.ModifyAssetPaths(layer, fix)
+    return changed
+
+
+def _author_op(layer: Any, prim: Any, matrix: Array) -> None:
+    """Author M as the outermost op of ``prim`` in ``layer`` (composing with an op of the
+    same name from an earlier edit)."""
+    from pxr import Gf, Sdf, UsdGeom, Vt
+
+    spec = Sdf.CreatePrimInLayer(layer, prim.GetPath())
+    xformable = UsdGeom.Xformable(prim)
+    order = [str(t) for t in (xformable.GetXformOpOrderAttr().Get() or [])]
+    total = matrix
+    existing = prim.GetAttribute(OP_NAME)
+    if OP_NAME in order and existing and existing.HasAuthoredValue():
+        total = matrix @ np.array(existing.Get(), dtype=np.float64).T
+    else:
+        cut = max((i + 1 for i, t in enumerate(order) if t == RESET), default=0)
+        order = order[:cut] + [OP_NAME] + order[cut:]
+    attr = spec.attributes.get(OP_NAME) if spec.attributes else None
+    if attr is None:
+        attr = Sdf.AttributeSpec(spec, OP_NAME, Sdf.ValueTypeNames.Matrix4d)
+    attr.default = Gf.Matrix4d(*[float(v) for v in total.T.reshape(16)])
+    order_attr = spec.attributes.get("xformOpOrder") if spec.attributes else None
+    if order_attr is None:
+        order_attr = Sdf.AttributeSpec(
+            spec, "xformOpOrder", Sdf.ValueTypeNames.TokenArray, Sdf.VariabilityUniform
+        )
+    order_attr.default = Vt.TokenArray(order)
+
+
+def _usda_source(src: Path) -> bool:
+    with open(src, "rb") as fh:
+        return not fh.read(8).startswith(b"PXR-USDC")
+
+
+def usd_root_edit(
+    src: Path,
+    dst: Path,
+    matrix: Array,
+    log: LossLog,
+    *,
+    metrics: dict[str, Any] | None = None,
+    flatten: bool = False,
+    write: bool = True,
+    opts: atomic.WriteOptions = _DEFAULT_WRITE,
+) -> list[Path]:
+    """Edit ``src``'s root layer (see the module docstring) and write it to ``dst``."""
+    from pxr import Sdf, UsdGeom, UsdUtils
+
+    stage = _open_stage(src)
+    targets = edit_targets(stage)
+    has_mesh = any(p.IsA(UsdGeom.Gprim) for p in stage.Traverse())
+    if not has_mesh:
+        log.note("the stage has no geometry (no Gprim)")
+    if metrics:
+        unknown = set(metrics) - {"upAxis", "metersPerUnit"}
+        if unknown:
+            raise XformtreeError(f"unknown stage metrics {sorted(unknown)}: upAxis, metersPerUnit")
+        log.note(
+            "stage metadata set ("
+            + ", ".join(f"{k}={v}" for k, v in metrics.items())
+            + "); referenced layers keep their own (USD does not convert them)"
+        )
+    elif not targets:
+        log.note("no Xformable prim under the root prims: nothing to transform")
+    elif np.array_equal(matrix, np.eye(4)):
+        log.note("the transform is the identity: the layer is unchanged")
+    else:
+        log.note(f"{OP_NAME} authored on {len(targets)} prim(s)")
+    if flatten:
+        log.note("composed stage written as one flattened layer")
+    if not write:
+        return [dst]
+
+    package = src.resolve() if src.suffix.lower() == ".usdz" else None
+    content = stage.Flatten() if flatten else stage.GetRootLayer()
+
+    def build(path: Path) -> None:
+        args = {}
+        if path.suffix.lower() == ".usd":
+            args["format"] = "usda" if (flatten or _usda_source(src)) else "usdc"
+        layer = Sdf.Layer.CreateNew(str(path), args)
+        if layer is None:
+            raise XformtreeError("USD cannot create the output layer", file=str(dst))
+        layer.TransferContent(content)
+        if not flatten:
+            _reanchor(layer, src.parent, dst.parent, package)
+        else:
+            _reanchor(layer, src.parent, dst.parent, None)
+        edited = _edit_stage(layer, stage, targets, matrix, metrics)
+        del edited
+        if not layer.Save():
+            raise XformtreeError("USD cannot save the output layer", file=str(dst))
+
+    with atomic.atomic_path(dst, opts) as tmp:
+        if package is None:
+            build(tmp)
+        else:
+            work = Path(tempfile.mkdtemp(prefix=".xft-usdz-", dir=dst.parent))
+            try:
+                inner = work / (dst.stem + ".usdc")
+                build(inner)
+                if not UsdUtils.CreateNewUsdzPackage(Sdf.AssetPath(str(inner)), str(tmp)):
+                    raise XformtreeError("USD cannot write the .usdz package", file=str(dst))
+            finally:
+                shutil.rmtree(work, ignore_errors=True)
+    return [dst]
+
+
+def _edit_stage(
+    layer: Any, stage: Any, targets: list[Any], matrix: Array, metrics: dict[str, Any] | None
+) -> int:
+    """Author the edit into ``layer`` (targets are prims of the source ``stage``)."""
+    if metrics:
+        for key in ("upAxis", "metersPerUnit"):
+            if key in metrics:
+                value = metrics[key]
+                value = str(value).upper() if key == "upAxis" else float(value)
+                layer.pseudoRoot.SetInfo(key, value)
+        return 0
+    if np.array_equal(matrix, np.eye(4)):
+        return 0
+    for prim in targets:
+        _author_op(layer, prim, matrix)
+    return len(targets)
