@@ -1,0 +1,390 @@
+"""glTF bake mode: world-space geometry inside the original document.
+
+Expected values come from trimesh (world-space vertices it composes from the input's node
+graph), scipy (rotations, nearest neighbours) and accessors decoded here by hand from the
+glTF 2.0 layout; never from xformtree.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import struct
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+from scipy.spatial import cKDTree
+
+from hand import rx, rz, sc, tr
+from xformtree.assets import edit_asset, plan_losses
+from xformtree.errors import XformtreeError
+
+DATA = Path(__file__).parent / "data"
+ASSETS = DATA / "assets"
+MESHES = DATA / "meshes" / "real"
+ACME = MESHES / "donmccurdy/glTF-Transform/packages/cli/test/in/ACMEBox.gltf"
+PINS = MESHES / "mikedh/trimesh/models/pins.glb"
+NO_INDICES = MESHES / "mikedh/trimesh/models/no_indices_3storybuilding.glb"
+STATIC = [
+    ASSETS / "BoxTextured.glb",
+    ASSETS / "BoxInterleaved.glb",
+    ASSETS / "Cameras.gltf",
+    ACME,
+    PINS,
+    NO_INDICES,
+]
+GENERAL = tr(1.0, -2.0, 0.5) @ rx(30.0) @ sc(2.0, 0.5, 3.0)
+MIRROR = rz(20.0) @ sc(-1.0, 1.0, 1.0)
+TRANSFORM_KEYS = ("matrix", "translation", "rotation", "scale")
+
+# -- hand decoding of glTF (the layout of the glTF 2.0 specification) ----------------------
+
+_DT = {5126: "<f4", 5123: "<u2", 5125: "<u4", 5121: "<u1", 5122: "<i2"}
+_N = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
+
+
+def load(path: Path) -> tuple[dict, list[bytes]]:
+    raw = path.read_bytes()
+    binary = b""
+    if raw[:4] == b"glTF":
+        pos, doc = 12, None
+        while pos < len(raw):
+            size, kind = struct.unpack_from("<II", raw, pos)
+            body = raw[pos + 8 : pos + 8 + size]
+            if kind == 0x4E4F534A:
+                doc = json.loads(body)
+            elif kind == 0x004E4942:
+                binary = body
+            pos += 8 + size
+    else:
+        doc = json.loads(raw.decode("utf-8-sig"))
+    buffers = []
+    for b in doc.get("buffers", []):
+        uri = b.get("uri")
+        if uri is None:
+            buffers.append(binary)
+        elif uri.startswith("data:"):
+            buffers.append(base64.b64decode(uri.split(",", 1)[1]))
+        else:
+            buffers.append((path.parent / uri).read_bytes())
+    return doc, buffers
+
+
+def accessor(doc: dict, buffers: list[bytes], i: int) -> np.ndarray:
+    acc = doc["accessors"][i]
+    view = doc["bufferViews"][acc["bufferView"]]
+    dt = np.dtype(_DT[acc["componentType"]])
+    n = _N[acc["type"]]
+    stride = view.get("byteStride", dt.itemsize * n)
+    base = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
+    data = buffers[view["buffer"]]
+    rows = [
+        np.frombuffer(data, dt, n, base + k * stride) for k in range(acc["count"])
+    ]  # a loop is fine for test-sized accessors
+    out = np.array(rows, dtype=float).reshape(acc["count"], n)
+    if acc.get("normalized") and acc["componentType"] == 5123:
+        out = out / 65535.0
+    return out
+
+
+def world_vertices(path: Path) -> np.ndarray:
+    scene = trimesh.load(path, force="scene", process=False)
+    return np.concatenate(
+        [
+            trimesh.transform_points(scene.geometry[g].vertices, scene.graph[n][0])
+            for n in scene.graph.nodes_geometry
+            for g in [scene.graph[n][1]]
+        ]
+    )
+
+
+def transformed(m: np.ndarray, points: np.ndarray) -> np.ndarray:
+    return points @ m[:3, :3].T + m[:3, 3]
+
+
+def assert_same_points(actual: np.ndarray, expected: np.ndarray) -> None:
+    """Same multiset of points to 1e-6 relative (order free: duplicated meshes move)."""
+    assert actual.shape == expected.shape
+    scale = max(1.0, float(np.abs(expected).max()))
+    d, _ = cKDTree(actual).query(expected)
+    assert d.max() <= 1e-6 * scale, d.max()
+    d, _ = cKDTree(expected).query(actual)
+    assert d.max() <= 1e-6 * scale, d.max()
+
+
+# -- static files --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("src", STATIC, ids=lambda p: p.name)
+@pytest.mark.parametrize("m", [GENERAL, MIRROR], ids=["general", "mirror"])
+def test_bake_writes_world_space_with_identity_nodes(
+    tmp_path: Path, src: Path, m: np.ndarray
+) -> None:
+    dst = tmp_path / src.name
+    result = edit_asset(src, dst, m, mode="bake")
+    assert result.losses == []
+    before, _ = load(src)
+    after, _ = load(dst)
+    assert len(after["nodes"]) == len(before["nodes"])
+    for a, b in zip(after["nodes"], before["nodes"], strict=True):
+        assert a.get("name") == b.get("name") and a.get("children") == b.get("children")
+        if "camera" not in a:
+            assert not any(k in a for k in TRANSFORM_KEYS), a
+    for key in ("materials", "textures", "images", "samplers", "cameras", "extensionsUsed"):
+        assert after.get(key) == before.get(key), key
+    assert_same_points(world_vertices(dst), transformed(m, world_vertices(src)))
+
+
+def test_cameras_keep_their_world_placement(tmp_path: Path) -> None:
+    src = ASSETS / "Cameras.gltf"
+    edit_asset(src, tmp_path / "c.gltf", GENERAL, mode="bake")
+    after, _ = load(tmp_path / "c.gltf")
+    for i in (1, 2):  # camera nodes translated by (0.5, 0.5, 3.0) under no parent
+        placed = np.array(after["nodes"][i]["matrix"]).reshape(4, 4).T
+        np.testing.assert_allclose(placed, GENERAL @ tr(0.5, 0.5, 3.0), atol=1e-12)
+
+
+def _triangles_and_normals(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    doc, bufs = load(path)
+    tris, nrms = [], []
+    for mesh in doc["meshes"]:
+        for prim in mesh["primitives"]:
+            pos = accessor(doc, bufs, prim["attributes"]["POSITION"])
+            nrm = accessor(doc, bufs, prim["attributes"]["NORMAL"])
+            idx = accessor(doc, bufs, prim["indices"]).astype(int).reshape(-1, 3)
+            tris.append(pos[idx])
+            nrms.append(nrm[idx].mean(axis=1))
+    return np.concatenate(tris), np.concatenate(nrms)
+
+
+@pytest.mark.parametrize("src", [ASSETS / "BoxTextured.glb", ACME], ids=lambda p: p.name)
+def test_mirror_keeps_outward_normals_and_positive_volume(tmp_path: Path, src: Path) -> None:
+    dst = tmp_path / src.name
+    edit_asset(src, dst, MIRROR, mode="bake")
+    for path, sign in ((src, 1.0), (dst, 1.0)):
+        tri, nrm = _triangles_and_normals(path)
+        face = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        assert np.all(np.einsum("ij,ij->i", face, nrm) > 0), path
+        assert sign * trimesh.triangles.mass_properties(tri).volume > 0, path
+    doc, bufs = load(dst)
+    for mesh in doc["meshes"]:
+        for prim in mesh["primitives"]:
+            n = accessor(doc, bufs, prim["attributes"]["NORMAL"])
+            np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-6)
+
+
+def test_shared_mesh_duplicated_only_when_needed(tmp_path: Path) -> None:
+    before, _ = load(PINS)
+    uses = [n["mesh"] for n in before["nodes"] if "mesh" in n]
+    dst = tmp_path / "p.glb"
+    result = edit_asset(PINS, dst, GENERAL, mode="bake")
+    after, _ = load(dst)
+    # "dowel" is placed by six different matrices: five copies; "sides" is used once.
+    assert len(after["meshes"]) == len(before["meshes"]) + (uses.count(1) - 1)
+    assert len({n["mesh"] for n in after["nodes"] if "mesh" in n}) == len(uses)
+    assert any("duplicated" in note for note in result.notes)
+    assert [m["name"] for m in after["meshes"][2:]] == [before["meshes"][1]["name"]] * 5
+
+
+def test_flatten_makes_every_node_a_root(tmp_path: Path) -> None:
+    dst = tmp_path / "p.glb"
+    edit_asset(PINS, dst, GENERAL, mode="bake", flatten=True)
+    after, _ = load(dst)
+    assert all("children" not in n for n in after["nodes"])
+    assert sorted(after["scenes"][0]["nodes"]) == list(range(len(after["nodes"])))
+    assert_same_points(world_vertices(dst), transformed(GENERAL, world_vertices(PINS)))
+
+
+# -- morph targets, skins, animations ------------------------------------------------------
+
+
+def test_morph_target_deltas_move_like_their_attribute(tmp_path: Path) -> None:
+    src = ASSETS / "SimpleMorph.gltf"
+    dst = tmp_path / "m.gltf"
+    edit_asset(src, dst, GENERAL, mode="bake")
+    doc0, b0 = load(src)
+    doc1, b1 = load(dst)
+    p0, p1 = doc0["meshes"][0]["primitives"][0], doc1["meshes"][0]["primitives"][0]
+    lin = GENERAL[:3, :3]
+    np.testing.assert_allclose(
+        accessor(doc1, b1, p1["attributes"]["POSITION"]),
+        transformed(GENERAL, accessor(doc0, b0, p0["attributes"]["POSITION"])),
+        atol=1e-6,
+    )
+    for t0, t1 in zip(p0["targets"], p1["targets"], strict=True):
+        np.testing.assert_allclose(
+            accessor(doc1, b1, t1["POSITION"]),
+            accessor(doc0, b0, t0["POSITION"]) @ lin.T,
+            atol=1e-6,
+        )
+    assert doc1["animations"] == doc0["animations"]  # morph weights stay animated
+    assert doc1["meshes"][0]["weights"] == [0.5, 0.5]
+
+
+def test_animated_or_skinned_files_are_refused_without_a_time(tmp_path: Path) -> None:
+    src = ASSETS / "SimpleSkin.gltf"
+    with pytest.raises(XformtreeError, match="animated.*skinned.*give a time") as info:
+        edit_asset(src, tmp_path / "s.gltf", GENERAL, mode="bake")
+    assert info.value.file == str(src)
+    assert not (tmp_path / "s.gltf").exists()
+    with pytest.raises(XformtreeError, match="give a time"):
+        plan_losses(src, GENERAL, mode="bake")
+
+
+def test_skin_posed_at_a_time_by_hand(tmp_path: Path) -> None:
+    """SimpleSkin at t = 1 s: key 2 of the rotation channel, 90° about Z on joint 2 (node
+    2, below node 1 at (0, 1, 0)); both inverse bind matrices translate by (0, -1, 0)."""
+    src = ASSETS / "SimpleSkin.gltf"
+    dst = tmp_path / "s.gltf"
+    result = edit_asset(src, dst, GENERAL, mode="bake", time=1.0)
+    assert {x.code for x in result.losses} == {"skin-posed", "animation-frozen"}
+    doc0, b0 = load(src)
+    keys = accessor(doc0, b0, 6)[2]  # the rotation at t = 1.0 s, x y z w
+    np.testing.assert_allclose(keys, [0, 0, np.sqrt(0.5), np.sqrt(0.5)], atol=1e-3)
+    prim = doc0["meshes"][0]["primitives"][0]["attributes"]
+    pos = accessor(doc0, b0, prim["POSITION"])
+    joints = accessor(doc0, b0, prim["JOINTS_0"]).astype(int)
+    weights = accessor(doc0, b0, prim["WEIGHTS_0"])
+    angle = np.degrees(2 * np.arctan2(keys[2], keys[3]))
+    skin = [np.eye(4), tr(0, 1, 0) @ rz(angle) @ tr(0, -1, 0)]
+    expected = np.array(
+        [
+            sum(w * (skin[j] @ np.append(p, 1.0))[:3] for j, w in zip(js, ws, strict=True))
+            for p, js, ws in zip(pos, joints, weights, strict=True)
+        ]
+    )
+    doc1, b1 = load(dst)
+    got = accessor(doc1, b1, doc1["meshes"][0]["primitives"][0]["attributes"]["POSITION"])
+    np.testing.assert_allclose(got, transformed(GENERAL, expected), atol=1e-5)
+    assert "skin" not in doc1["nodes"][0]
+    assert "animations" not in doc1  # its one channel drove a node transform
+    assert doc1["skins"] == doc0["skins"]
+
+
+def test_strict_refuses_a_frozen_animation(tmp_path: Path) -> None:
+    with pytest.raises(XformtreeError, match="strict"):
+        edit_asset(
+            ASSETS / "SimpleSkin.gltf",
+            tmp_path / "s.gltf",
+            GENERAL,
+            mode="bake",
+            time=0.5,
+            strict=True,
+        )
+    assert list(tmp_path.iterdir()) == []
+
+
+# -- accessor forms: quantized, tangents, non-indexed mirrors ------------------------------
+
+
+def _quad(tmp_path: Path, *, quantized: bool = False, tangents: bool = False) -> Path:
+    """A unit quad in z = 0 facing +z, written by hand: POSITION (float or normalized
+    uint16), NORMAL, optional TANGENT (+x, w = 1), no indices."""
+    pos = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 0, 0], [1, 1, 0], [0, 1, 0]], float)
+    nrm = np.tile([0.0, 0.0, 1.0], (6, 1))
+    tan = np.tile([1.0, 0.0, 0.0, 1.0], (6, 1))
+    blobs = [
+        (pos * 65535).astype("<u2").tobytes() if quantized else pos.astype("<f4").tobytes(),
+        nrm.astype("<f4").tobytes(),
+        tan.astype("<f4").tobytes(),
+    ]
+    data, views = b"", []
+    for blob in blobs:
+        data += b"\0" * (-len(data) % 4)
+        views.append({"buffer": 0, "byteOffset": len(data), "byteLength": len(blob)})
+        data += blob
+    accessors = [
+        {
+            "bufferView": 0,
+            "componentType": 5123 if quantized else 5126,
+            "count": 6,
+            "type": "VEC3",
+            "min": [0, 0, 0],
+            "max": [65535, 65535, 0] if quantized else [1, 1, 0],
+            "normalized": quantized,
+        },
+        {"bufferView": 1, "componentType": 5126, "count": 6, "type": "VEC3"},
+        {"bufferView": 2, "componentType": 5126, "count": 6, "type": "VEC4"},
+    ]
+    if not quantized:
+        del accessors[0]["normalized"]
+    attrs = {"POSITION": 0, "NORMAL": 1}
+    if tangents:
+        attrs["TANGENT"] = 2
+    doc = {
+        "asset": {"version": "2.0"},
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0, "translation": [0, 0, 1]}],
+        "meshes": [{"primitives": [{"attributes": attrs}]}],
+        "accessors": accessors,
+        "bufferViews": views,
+        "buffers": [
+            {
+                "byteLength": len(data),
+                "uri": "data:application/octet-stream;base64," + base64.b64encode(data).decode(),
+            }
+        ],
+    }
+    path = tmp_path / "quad.gltf"
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def test_tangents_follow_the_linear_part_and_flip_handedness_on_mirrors(tmp_path: Path) -> None:
+    src = _quad(tmp_path, tangents=True)
+    # Non-uniform scales after a rotation: normals (inverse transpose) and tangents (the
+    # linear part) then point in different directions than a plain linear map gives.
+    for m, w in ((sc(2.0, 0.5, 3.0) @ rx(30.0), 1.0), (sc(-1.0, 2.0, 1.0) @ rx(40.0), -1.0)):
+        dst = tmp_path / "out.gltf"
+        edit_asset(src, dst, m, mode="bake")
+        doc, bufs = load(dst)
+        prim = doc["meshes"][0]["primitives"][0]
+        tan = accessor(doc, bufs, prim["attributes"]["TANGENT"])
+        expect = m[:3, :3] @ [1.0, 0.0, 0.0]
+        np.testing.assert_allclose(
+            tan[:, :3], np.tile(expect / np.linalg.norm(expect), (6, 1)), atol=1e-6
+        )
+        np.testing.assert_allclose(tan[:, 3], w)
+        nrm = accessor(doc, bufs, prim["attributes"]["NORMAL"])
+        inv_t = np.linalg.inv(m[:3, :3]).T @ [0.0, 0.0, 1.0]
+        np.testing.assert_allclose(nrm, np.tile(inv_t / np.linalg.norm(inv_t), (6, 1)), atol=1e-6)
+        pos = accessor(doc, bufs, prim["attributes"]["POSITION"])
+        if w < 0:  # non-indexed triangles got an index list in the other winding
+            idx = accessor(doc, bufs, prim["indices"]).astype(int).reshape(-1, 3)
+            tri = pos[idx]
+        else:
+            tri = pos.reshape(-1, 3, 3)
+        face = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        assert np.all(np.einsum("ij,j->i", face, inv_t) > 0)
+
+
+def test_quantized_positions_become_float_with_a_named_loss(tmp_path: Path) -> None:
+    src = _quad(tmp_path, quantized=True)
+    dst = tmp_path / "out.gltf"
+    result = edit_asset(src, dst, GENERAL, mode="bake")
+    assert [x.code for x in result.losses] == ["quantization-dropped"]
+    assert "POSITION" in result.losses[0].message
+    doc, bufs = load(dst)
+    acc_index = doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"]
+    assert doc["accessors"][acc_index]["componentType"] == 5126
+    quad = np.array([[0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 0, 1], [1, 1, 1], [0, 1, 1]], float)
+    np.testing.assert_allclose(
+        accessor(doc, bufs, acc_index), transformed(GENERAL, quad), atol=1e-6
+    )
+    with pytest.raises(XformtreeError, match="quantization of POSITION dropped"):
+        edit_asset(src, tmp_path / "strict.gltf", GENERAL, mode="bake", strict=True)
+
+
+def test_file_without_mesh_is_a_note(tmp_path: Path) -> None:
+    doc = {
+        "asset": {"version": "2.0"},
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"name": "empty", "translation": [1, 2, 3]}],
+    }
+    src = tmp_path / "empty.gltf"
+    src.write_text(json.dumps(doc))
+    for mode in ("root", "bake"):
+        result = edit_asset(src, tmp_path / f"{mode}.gltf", GENERAL, mode=mode)
+        assert result.losses == [] and any("no mesh" in n for n in result.notes)
