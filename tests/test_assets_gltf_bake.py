@@ -388,3 +388,28 @@ def test_file_without_mesh_is_a_note(tmp_path: Path) -> None:
     for mode in ("root", "bake"):
         result = edit_asset(src, tmp_path / f"{mode}.gltf", GENERAL, mode=mode)
         assert result.losses == [] and any("no mesh" in n for n in result.notes)
+
+
+def test_sparse_positions_are_densified(tmp_path: Path) -> None:
+    """SimpleSparseAccessor: 14 base positions, 3 of them replaced by sparse values
+    (decoded here by hand from the glTF layout)."""
+    src = ASSETS / "SimpleSparseAccessor.gltf"
+    doc0, b0 = load(src)
+    acc = doc0["accessors"][1]
+    dense = accessor(doc0, b0, 1)
+    sparse = acc["sparse"]
+    raw = b0[0]
+    at = doc0["bufferViews"][sparse["indices"]["bufferView"]]["byteOffset"]
+    idx = np.frombuffer(raw, "<u2", sparse["count"], at)
+    at = doc0["bufferViews"][sparse["values"]["bufferView"]]["byteOffset"]
+    dense[idx] = np.frombuffer(raw, "<f4", 3 * sparse["count"], at).reshape(-1, 3)
+    dst = tmp_path / "s.gltf"
+    result = edit_asset(src, dst, GENERAL, mode="bake")
+    assert result.losses == [] and any("sparse" in n for n in result.notes)
+    doc1, b1 = load(dst)
+    new = doc1["meshes"][0]["primitives"][0]["attributes"]["POSITION"]
+    assert "sparse" not in doc1["accessors"][new]
+    np.testing.assert_allclose(accessor(doc1, b1, new), transformed(GENERAL, dense), atol=1e-6)
+    np.testing.assert_allclose(
+        doc1["accessors"][new]["max"], transformed(GENERAL, dense).max(0), rtol=1e-6
+    )

@@ -84,6 +84,9 @@ def properties(path: Path) -> dict[str, dict[str, object]]:
         for prop in prim.GetProperties():
             if isinstance(prop, Usd.Attribute):
                 value = prop.Get()
+                if prop.GetName() == "xformOpOrder":
+                    props["xformOpOrder"] = [str(t) for t in value or []]
+                    continue
                 props[prop.GetName()] = (
                     str(value.resolvedPath or value.path)
                     if isinstance(value, Sdf.AssetPath)
@@ -122,9 +125,8 @@ def test_root_mode_moves_every_point_and_keeps_every_property(tmp_path: Path, sr
             edited += 1
             got.pop(OP)
             got.pop(OP + "<samples>")
-            order = eval(got.pop("xformOpOrder"), {"Vt": pxr.Vt})  # noqa: S307 (repr of pxr)
-            old = eval(props.get("xformOpOrder", "None"), {"Vt": pxr.Vt}) or []  # noqa: S307
-            assert [t for t in order if t != OP] == list(old), path
+            order = got.pop("xformOpOrder")
+            assert [t for t in order if t != OP] == props.get("xformOpOrder", []), path
             props = {k: v for k, v in props.items() if k != "xformOpOrder"}
         assert got == props, path
     assert edited >= 1
