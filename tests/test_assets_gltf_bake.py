@@ -89,6 +89,30 @@ def accessor(doc: dict, buffers: list[bytes], i: int) -> np.ndarray:
     return out
 
 
+def image_bytes(doc: dict, buffers: list[bytes]) -> list[tuple[str | None, bytes | str]]:
+    out = []
+    for img in doc.get("images", []):
+        if "bufferView" in img:
+            v = doc["bufferViews"][img["bufferView"]]
+            off = v.get("byteOffset", 0)
+            out.append((img.get("mimeType"), buffers[v["buffer"]][off : off + v["byteLength"]]))
+        else:
+            out.append((img.get("mimeType"), img["uri"]))
+    return out
+
+
+def unedited_accessors(doc: dict, buffers: list[bytes]) -> list[tuple[str, bytes]]:
+    """The accessors a bake keeps (all but POSITION, NORMAL, TANGENT and indices), as
+    (semantic, value bytes), in mesh order."""
+    out = []
+    for mesh in doc.get("meshes", []):
+        for prim in mesh["primitives"]:
+            for name, i in sorted(prim["attributes"].items()):
+                if name not in ("POSITION", "NORMAL", "TANGENT"):
+                    out.append((name, accessor(doc, buffers, i).tobytes()))
+    return out
+
+
 def world_vertices(path: Path) -> np.ndarray:
     scene = trimesh.load(path, force="scene", process=False)
     return np.concatenate(
@@ -125,15 +149,18 @@ def test_bake_writes_world_space_with_identity_nodes(
     dst = tmp_path / src.name
     result = edit_asset(src, dst, m, mode="bake")
     assert result.losses == []
-    before, _ = load(src)
-    after, _ = load(dst)
+    before, bufs0 = load(src)
+    after, bufs1 = load(dst)
     assert len(after["nodes"]) == len(before["nodes"])
     for a, b in zip(after["nodes"], before["nodes"], strict=True):
         assert a.get("name") == b.get("name") and a.get("children") == b.get("children")
         if "camera" not in a:
             assert not any(k in a for k in TRANSFORM_KEYS), a
-    for key in ("materials", "textures", "images", "samplers", "cameras", "extensionsUsed"):
+    for key in ("materials", "textures", "samplers", "cameras", "extensionsUsed"):
         assert after.get(key) == before.get(key), key
+    assert image_bytes(after, bufs1) == image_bytes(before, bufs0)
+    # every accessor the bake did not replace is still there, the same values
+    assert unedited_accessors(after, bufs1) == unedited_accessors(before, bufs0)
     assert_same_points(world_vertices(dst), transformed(m, world_vertices(src)))
 
 
@@ -219,7 +246,12 @@ def test_morph_target_deltas_move_like_their_attribute(tmp_path: Path) -> None:
             accessor(doc0, b0, t0["POSITION"]) @ lin.T,
             atol=1e-6,
         )
-    assert doc1["animations"] == doc0["animations"]  # morph weights stay animated
+    # morph weights stay animated, with the same keys
+    (a0,), (a1,) = doc0["animations"], doc1["animations"]
+    assert a1["channels"] == a0["channels"]
+    for s0, s1 in zip(a0["samplers"], a1["samplers"], strict=True):
+        for key in ("input", "output"):
+            np.testing.assert_array_equal(accessor(doc1, b1, s1[key]), accessor(doc0, b0, s0[key]))
     assert doc1["meshes"][0]["weights"] == [0.5, 0.5]
 
 
@@ -260,7 +292,11 @@ def test_skin_posed_at_a_time_by_hand(tmp_path: Path) -> None:
     np.testing.assert_allclose(got, transformed(GENERAL, expected), atol=1e-5)
     assert "skin" not in doc1["nodes"][0]
     assert "animations" not in doc1  # its one channel drove a node transform
-    assert doc1["skins"] == doc0["skins"]
+    assert doc1["skins"][0]["joints"] == doc0["skins"][0]["joints"]
+    np.testing.assert_array_equal(
+        accessor(doc1, b1, doc1["skins"][0]["inverseBindMatrices"]),
+        accessor(doc0, b0, doc0["skins"][0]["inverseBindMatrices"]),
+    )
 
 
 def test_strict_refuses_a_frozen_animation(tmp_path: Path) -> None:
@@ -413,3 +449,22 @@ def test_sparse_positions_are_densified(tmp_path: Path) -> None:
     np.testing.assert_allclose(
         doc1["accessors"][new]["max"], transformed(GENERAL, dense).max(0), rtol=1e-6
     )
+
+
+def test_replaced_vertex_data_leave_the_buffer_unless_an_extension_may_use_it(
+    tmp_path: Path,
+) -> None:
+    src = ASSETS / "BoxTextured.glb"
+    dst = tmp_path / "b.glb"
+    result = edit_asset(src, dst, MIRROR, mode="bake")
+    assert any("removed from the buffers" in n for n in result.notes)
+    # 24 new positions and normals and 36 new indices (648 bytes) replace as many: the
+    # file grows by a few JSON fields, not by a second copy of the geometry
+    assert dst.stat().st_size - src.stat().st_size < 200
+    doc, _ = load(dst)
+    assert len(doc["accessors"]) == len(load(src)[0]["accessors"])
+    # ACMEBox names an unknown required extension: nothing is renumbered or removed
+    result = edit_asset(ACME, tmp_path / "a.gltf", MIRROR, mode="bake")
+    assert any("left in the buffers" in n for n in result.notes)
+    before, after = load(ACME)[0], load(tmp_path / "a.gltf")[0]
+    assert after["accessors"][: len(before["accessors"])] == before["accessors"]

@@ -120,6 +120,14 @@ def bake_edit(
         )
     if time is not None:
         _drop_frozen_channels(gltf, animated, time, log)
+    if baker.replaced:
+        from .gltf_compact import compact
+
+        freed = compact(doc, baker.replaced)
+        if freed:
+            log.note(f"{freed} bytes of replaced vertex data removed from the buffers")
+        else:
+            log.note("replaced vertex data left in the buffers (an extension may refer to it)")
     if not jobs:
         log.note("the file has no mesh: only node transforms changed")
 
@@ -238,6 +246,7 @@ class _Baker:
         self.doc = doc
         self.log = log
         self.cache: dict[tuple[int, bytes, str], int] = {}
+        self.replaced: set[int] = set()
 
     def bake_mesh(self, mesh_index: int, xf: Any, *, skinned: bool) -> None:
         mesh = self.doc.gltf["meshes"][mesh_index]
@@ -264,6 +273,7 @@ class _Baker:
         if key in self.cache:
             return self.cache[key]
         acc = self.doc.gltf["accessors"][index]
+        self.replaced.add(index)
         values = self.doc.accessor(index).astype(np.float64)
         if acc["componentType"] != FLOAT:
             self.log.loss(
@@ -308,6 +318,7 @@ class _Baker:
             return
         doc = self.doc
         if "indices" in prim:
+            self.replaced.add(prim["indices"])
             idx = doc.accessor(prim["indices"])[:, 0].astype(np.int64)
             ctype = doc.gltf["accessors"][prim["indices"]]["componentType"]
         else:
