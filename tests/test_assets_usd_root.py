@@ -208,8 +208,6 @@ def test_editing_twice_composes(tmp_path: Path) -> None:
 
 
 def test_usd_refusals(tmp_path: Path) -> None:
-    with pytest.raises(XformtreeError, match="bake mode is for glTF"):
-        edit_asset(ASSEMBLY, tmp_path / "a.usda", UP_UNITS, mode="bake")
     with pytest.raises(XformtreeError, match="keeps its format"):
         edit_asset(ASSEMBLY, tmp_path / "a.usdc", UP_UNITS)
     with pytest.raises(XformtreeError, match="overwrite its input"):

@@ -7,8 +7,9 @@ every world-space point p mapped to M·p (M: 4x4, column vectors, affine):
 - ``mode="root"`` (the default): the transform is put above the roots (glTF: the roots'
   own matrices or a new root node; USD: an op on the topmost Xformable prims of the root
   layer, or the stage metrics with ``metrics``). Everything else is kept.
-- ``mode="bake"`` (glTF): world-space geometry with identity node transforms
-  (:mod:`xformtree.assets.gltf_bake`). ``time`` (seconds) freezes animations and skins.
+- ``mode="bake"``: world-space geometry with identity node transforms
+  (:mod:`xformtree.assets.gltf_bake`, :mod:`xformtree.assets.usd_bake`). ``time``
+  freezes animations (glTF: seconds, skins posed too; USD: time codes).
 
 Losses are returned by name; ``strict=True`` turns any loss into an XformtreeError before
 anything is written. Outputs are written atomically (side files first, the main file
@@ -80,19 +81,21 @@ def _run(
             src, dst, m, mode, time, flatten, metrics, strict, animation, write, opts, log
         )
     elif ext in USD_EXTENSIONS:
-        if mode == "bake":
-            raise XformtreeError(
-                "bake mode is for glTF here; a USD stage is edited in root mode", file=str(src)
-            )
-        if time is not None:
-            log.note("time ignored in root mode: time samples are kept")
-        from .usd_root import usd_root_edit
+        from .usd_root import usd_edit
 
-        # USD root mode loses nothing, so the strict check cannot fail after the write.
-        outputs = usd_root_edit(
-            src, dst, m, log, metrics=metrics, flatten=flatten, write=write, opts=opts
+        outputs = usd_edit(
+            src,
+            dst,
+            m,
+            log,
+            mode=mode,
+            time=time,
+            metrics=metrics,
+            flatten=flatten,
+            strict=strict,
+            write=write,
+            opts=opts,
         )
-        raise_if_strict(log.losses, strict, str(src))
     else:
         raise XformtreeError(
             f"not an asset format this edit knows ({ext or 'no extension'}): expected "
@@ -160,7 +163,8 @@ def edit_asset(
 
     ``matrix``: (4, 4), column vectors, affine and invertible; world-space points p of
     the output are M·p. ``mode``: ``"root"`` or ``"bake"`` (see the module docstring).
-    ``time``: seconds (glTF), freezes animated nodes and skins in bake mode. ``flatten``:
+    ``time``: bake mode's frozen time (glTF: seconds, animated nodes and skins; USD: time
+    codes). ``flatten``:
     glTF bake: every node a root; USD: one flattened layer. ``metrics``: USD only,
     ``{"upAxis": "Y"|"Z", "metersPerUnit": float}`` authored instead of the matrix (pass
     it only when the matrix is nothing but that change). ``strict``: any loss is an

@@ -27,9 +27,9 @@ from numpy.typing import NDArray
 
 from ..errors import XformtreeError
 from ..io import atomic
-from .losses import LossLog
+from .losses import LossLog, raise_if_strict
 
-__all__ = ["OP_NAME", "RESET", "usd_root_edit"]
+__all__ = ["OP_NAME", "RESET", "edit_targets", "usd_edit"]
 
 Array = NDArray[np.float64]
 OP_NAME = "xformOp:transform:xformtree"
@@ -143,22 +143,36 @@ def _usda_source(src: Path) -> bool:
         return not fh.read(8).startswith(b"PXR-USDC")
 
 
-def usd_root_edit(
+def usd_edit(
     src: Path,
     dst: Path,
     matrix: Array,
     log: LossLog,
     *,
+    mode: str = "root",
+    time: float | None = None,
     metrics: dict[str, Any] | None = None,
     flatten: bool = False,
+    strict: bool = False,
     write: bool = True,
     opts: atomic.WriteOptions = _DEFAULT_WRITE,
 ) -> list[Path]:
-    """Edit ``src``'s root layer (see the module docstring) and write it to ``dst``."""
-    from pxr import Sdf, UsdGeom, UsdUtils
+    """Edit ``src``'s root layer and write it to ``dst``: root mode (the module
+    docstring) or bake mode (:mod:`xformtree.assets.usd_bake`, ``time`` in time codes).
+    With ``strict`` any loss is an XformtreeError and nothing is written."""
+    from pxr import Sdf, Usd, UsdGeom, UsdUtils
 
     stage = _open_stage(src)
-    targets = edit_targets(stage)
+    if mode == "bake":
+        from .usd_bake import check_bakeable, usd_bake_edit
+
+        check_bakeable(stage, time, str(src))
+        if metrics:
+            log.note("stage metrics are set in root mode only: the transform is baked")
+            metrics = None
+    elif time is not None:
+        log.note("time ignored in root mode: time samples are kept")
+    targets = edit_targets(stage) if mode == "root" else []
     has_mesh = any(p.IsA(UsdGeom.Gprim) for p in stage.Traverse())
     if not has_mesh:
         log.note("the stage has no geometry (no Gprim)")
@@ -171,6 +185,8 @@ def usd_root_edit(
             + ", ".join(f"{k}={v}" for k, v in metrics.items())
             + "); referenced layers keep their own (USD does not convert them)"
         )
+    elif mode == "bake":
+        pass
     elif not targets:
         log.note("no Xformable prim under the root prims: nothing to transform")
     elif np.array_equal(matrix, np.eye(4)):
@@ -180,6 +196,10 @@ def usd_root_edit(
     if flatten:
         log.note("composed stage written as one flattened layer")
     if not write:
+        if mode == "bake":  # the edit goes to the session layer, which is never saved
+            stage.SetEditTarget(stage.GetSessionLayer())
+            usd_bake_edit(stage, matrix, time, log)
+        raise_if_strict(log.losses, strict, str(src))
         return [dst]
 
     package = src.resolve() if src.suffix.lower() == ".usdz" else None
@@ -197,8 +217,12 @@ def usd_root_edit(
             _reanchor(layer, src.parent, dst.parent, package)
         else:
             _reanchor(layer, src.parent, dst.parent, None)
-        edited = _edit_stage(layer, stage, targets, matrix, metrics)
-        del edited
+        if mode == "bake":
+            if not layer.Save():
+                raise XformtreeError("USD cannot save the output layer", file=str(dst))
+            usd_bake_edit(Usd.Stage.Open(layer), matrix, time, log)
+        else:
+            _edit_stage(layer, targets, matrix, metrics)
         if not layer.Save():
             raise XformtreeError("USD cannot save the output layer", file=str(dst))
 
@@ -214,11 +238,12 @@ def usd_root_edit(
                     raise XformtreeError("USD cannot write the .usdz package", file=str(dst))
             finally:
                 shutil.rmtree(work, ignore_errors=True)
+        raise_if_strict(log.losses, strict, str(src))
     return [dst]
 
 
 def _edit_stage(
-    layer: Any, stage: Any, targets: list[Any], matrix: Array, metrics: dict[str, Any] | None
+    layer: Any, targets: list[Any], matrix: Array, metrics: dict[str, Any] | None
 ) -> int:
     """Author the edit into ``layer`` (targets are prims of the source ``stage``)."""
     if metrics:
