@@ -468,3 +468,17 @@ def test_replaced_vertex_data_leave_the_buffer_unless_an_extension_may_use_it(
     assert any("left in the buffers" in n for n in result.notes)
     before, after = load(ACME)[0], load(tmp_path / "a.gltf")[0]
     assert after["accessors"][: len(before["accessors"])] == before["accessors"]
+
+
+def test_baking_beside_the_input_never_writes_over_its_buffer(tmp_path: Path) -> None:
+    for name in ("ACMEBox.gltf", "ACMEBox.bin"):
+        (tmp_path / name).write_bytes((ACME.parent / name).read_bytes())
+    src = tmp_path / "ACMEBox.gltf"
+    original = (tmp_path / "ACMEBox.bin").read_bytes()
+    dst = tmp_path / "ACMEBox_baked.gltf"
+    result = edit_asset(src, dst, MIRROR, mode="bake")
+    assert (tmp_path / "ACMEBox.bin").read_bytes() == original
+    assert json.loads(dst.read_text())["buffers"][0]["uri"] == "ACMEBox_baked.bin"
+    assert tmp_path / "ACMEBox_baked.bin" in result.outputs
+    assert_same_points(world_vertices(dst), transformed(MIRROR, world_vertices(src)))
+    assert_same_points(world_vertices(src), world_vertices(ACME))

@@ -271,3 +271,11 @@ def test_broken_gltf_is_a_located_error(tmp_path: Path) -> None:
     with pytest.raises(XformtreeError) as info:
         edit_asset(bad, tmp_path / "o.gltf", np.eye(4))
     assert info.value.file == str(bad) and info.value.line == 2
+
+
+def test_a_buffer_named_after_its_document_follows_the_output_name(tmp_path: Path) -> None:
+    dst = tmp_path / "renamed.gltf"
+    edit_asset(ACME, dst, UP_UNITS)
+    assert json.loads(dst.read_text())["buffers"][0]["uri"] == "renamed.bin"
+    assert (tmp_path / "renamed.bin").read_bytes() == ACME.with_suffix(".bin").read_bytes()
+    assert not (tmp_path / "ACMEBox.bin").exists()

@@ -20,7 +20,7 @@ import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
-from urllib.parse import unquote
+from urllib.parse import quote, unquote
 
 import numpy as np
 from numpy.typing import NDArray
@@ -299,8 +299,6 @@ def _safe_relative(uri: str) -> bool:
 
 
 def _relative_uri(target: Path, folder: Path) -> str:
-    from urllib.parse import quote
-
     return quote(os.path.relpath(target.resolve(), folder.resolve()).replace(os.sep, "/"))
 
 
@@ -318,28 +316,34 @@ def write_gltf(
     same_folder = dst.parent.resolve() == doc.path.parent.resolve()
     side: dict[str, bytes] = {}
 
-    def place(uri: str, data: bytes | None, holder: dict[str, Any]) -> None:
-        """Put an external file's ``data`` (or the source file, None) where ``uri``
-        resolves from ``dst``."""
+    def place(uri: str, data: bytes | None, holder: dict[str, Any], buffer: bool) -> None:
+        """Put an external file's new ``data`` (or, None, the source file unchanged)
+        where the output's URI resolves from ``dst``."""
         src = doc.uri_path(uri)
-        if _safe_relative(uri):
-            name = unquote(uri)
-            if data is not None or not same_folder:
-                if data is None:
-                    try:
-                        data = src.read_bytes()
-                    except OSError as e:
-                        raise XformtreeError(
-                            f"{uri} cannot be read: {e.strerror or e}", file=str(doc.path)
-                        ) from None
-                side[name] = bytes(data)
-        elif data is None:
-            if not uri.startswith(("http://", "https://")):
-                holder["uri"] = _relative_uri(src, dst.parent)
-        else:
+        if not _safe_relative(uri):
             name = src.name
-            holder["uri"] = name
-            side[name] = bytes(data)
+            if data is None:
+                if not uri.startswith(("http://", "https://")):
+                    holder["uri"] = _relative_uri(src, dst.parent)
+                return
+        else:
+            name = unquote(uri)
+        if buffer and Path(name).parent == Path(".") and Path(name).stem == doc.path.stem:
+            name = dst.stem + Path(name).suffix  # "scene.bin" beside "scene.gltf" follows it
+        if data is not None and (dst.parent / name).resolve() == src.resolve():
+            name = f"{dst.stem}_{Path(name).name}"  # never write over an input file
+        if name != unquote(uri):
+            holder["uri"] = quote(name)
+        if data is None and same_folder and name == unquote(uri):
+            return  # the file is already where the output looks for it
+        if data is None:
+            try:
+                data = src.read_bytes()
+            except OSError as e:
+                raise XformtreeError(
+                    f"{uri} cannot be read: {e.strerror or e}", file=str(doc.path)
+                ) from None
+        side[name] = bytes(data)
 
     bin_payload: bytes | None = None
     for i, buf in enumerate(gltf.get("buffers", [])):
@@ -359,11 +363,11 @@ def write_gltf(
                     bytes(data or b"")
                 ).decode("ascii")
         else:
-            place(uri, bytes(data) if edited and data is not None else None, buf)
+            place(uri, bytes(data) if edited and data is not None else None, buf, True)
     for img in gltf.get("images", []):
         uri = img.get("uri")
         if uri and not _is_data_uri(uri):
-            place(uri, None, img)
+            place(uri, None, img, False)
 
     if doc.glb:
         body = json.dumps(gltf, ensure_ascii=False, separators=(",", ":")).encode("utf-8")

@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 
 from ..errors import XformtreeError
 from .losses import LossLog
+from .usd_root import gf_from_matrix, matrix_from_gf
 
 __all__ = ["check_bakeable", "usd_bake_edit"]
 
@@ -35,7 +36,7 @@ Array = NDArray[np.float64]
 
 
 def _world(cache: Any, prim: Any) -> Array:
-    return np.array(cache.GetLocalToWorldTransform(prim), dtype=np.float64).T
+    return matrix_from_gf(cache.GetLocalToWorldTransform(prim))
 
 
 def _keeps_place(prim: Any) -> bool:
@@ -178,15 +179,13 @@ def usd_bake_edit(stage: Any, matrix: Array, time: float | None, log: LossLog) -
     values = [
         _baked_values(prim, b, code) if prim.IsA(UsdGeom.PointBased) else [] for prim, b, _ in plan
     ]
-    from pxr import Gf
-
     for (prim, _b, local), new_values in zip(plan, values, strict=True):
         xf = UsdGeom.Xformable(prim)
         xf.ClearXformOpOrder()
         if local is not None:
             op = xf.AddTransformOp(opSuffix="xformtree")  # xformOp:transform:xformtree
             op.GetAttr().Clear()
-            op.Set(Gf.Matrix4d(*[float(v) for v in local.T.reshape(16)]))
+            op.Set(gf_from_matrix(local))
             if prim.IsA(UsdGeom.Gprim) and not prim.IsA(UsdGeom.PointBased):
                 log.note(f"{prim.GetPath()}: implicit {prim.GetTypeName()} keeps a transform")
         for attr, value, sampled in new_values:

@@ -11,7 +11,8 @@ re-anchored so they resolve from the output's folder as they did from the input'
 With ``metrics`` (``{"upAxis": "Z", "metersPerUnit": 0.01}``) the stage metadata are set
 instead and no op is authored. ``flatten`` writes the composed stage as one layer (then
 edited the same way). A ``.usdz`` is written as a new package holding the edited layer.
-USD's row-vector matrices are transposed here, in one place.
+USD's row-vector matrices are transposed in one place: :func:`gf_from_matrix` and
+:func:`matrix_from_gf`. :func:`usd_edit` also runs bake mode (:mod:`.usd_bake`).
 """
 
 from __future__ import annotations
@@ -29,12 +30,24 @@ from ..errors import XformtreeError
 from ..io import atomic
 from .losses import LossLog, raise_if_strict
 
-__all__ = ["OP_NAME", "RESET", "edit_targets", "usd_edit"]
+__all__ = ["OP_NAME", "RESET", "edit_targets", "gf_from_matrix", "matrix_from_gf", "usd_edit"]
 
 Array = NDArray[np.float64]
 OP_NAME = "xformOp:transform:xformtree"
 RESET = "!resetXformStack!"
 _DEFAULT_WRITE = atomic.WriteOptions()
+
+
+def gf_from_matrix(m: Array) -> Any:
+    """A Gf.Matrix4d (row vectors) from a 4x4 for column vectors."""
+    from pxr import Gf
+
+    return Gf.Matrix4d(*[float(v) for v in np.asarray(m, dtype=np.float64).T.reshape(16)])
+
+
+def matrix_from_gf(g: Any) -> Array:
+    """A 4x4 for column vectors from a Gf.Matrix4d (row vectors)."""
+    return np.array(g, dtype=np.float64).T
 
 
 def _open_stage(src: Path) -> Any:
@@ -114,7 +127,7 @@ def _reanchor(layer: Any, src_dir: Path, dst_dir: Path, package: Path | None) ->
 def _author_op(layer: Any, prim: Any, matrix: Array) -> None:
     """Author M as the outermost op of ``prim`` in ``layer`` (composing with an op of the
     same name from an earlier edit)."""
-    from pxr import Gf, Sdf, UsdGeom, Vt
+    from pxr import Sdf, UsdGeom, Vt
 
     spec = Sdf.CreatePrimInLayer(layer, prim.GetPath())
     xformable = UsdGeom.Xformable(prim)
@@ -122,14 +135,14 @@ def _author_op(layer: Any, prim: Any, matrix: Array) -> None:
     total = matrix
     existing = prim.GetAttribute(OP_NAME)
     if OP_NAME in order and existing and existing.HasAuthoredValue():
-        total = matrix @ np.array(existing.Get(), dtype=np.float64).T
+        total = matrix @ matrix_from_gf(existing.Get())
     else:
         cut = max((i + 1 for i, t in enumerate(order) if t == RESET), default=0)
         order = order[:cut] + [OP_NAME] + order[cut:]
     attr = spec.attributes.get(OP_NAME) if spec.attributes else None
     if attr is None:
         attr = Sdf.AttributeSpec(spec, OP_NAME, Sdf.ValueTypeNames.Matrix4d)
-    attr.default = Gf.Matrix4d(*[float(v) for v in total.T.reshape(16)])
+    attr.default = gf_from_matrix(total)
     order_attr = spec.attributes.get("xformOpOrder") if spec.attributes else None
     if order_attr is None:
         order_attr = Sdf.AttributeSpec(
