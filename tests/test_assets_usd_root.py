@@ -213,3 +213,15 @@ def test_usd_refusals(tmp_path: Path) -> None:
     with pytest.raises(XformtreeError, match="overwrite its input"):
         edit_asset(ASSEMBLY, ASSEMBLY, UP_UNITS)
     assert plan_losses(SCENE, UP_UNITS).losses == []
+
+
+def test_an_output_this_process_holds_open_is_read_anew(tmp_path: Path) -> None:
+    dst = tmp_path / "a.usda"
+    edit_asset(INSTANCED, dst, UP_UNITS)
+    held = Sdf.Layer.FindOrOpen(str(dst))  # e.g. a viewer or a report still holds it
+    edit_asset(INSTANCED, dst, UP_UNITS @ UP_UNITS)  # overwrite, same process
+    for key, pts in world_points(INSTANCED).items():
+        np.testing.assert_allclose(
+            world_points(dst)[key], transformed(UP_UNITS @ UP_UNITS, pts), atol=1e-9
+        )
+    assert held.identifier == Sdf.Layer.FindOrOpen(str(dst)).identifier

@@ -252,6 +252,10 @@ def usd_edit(
             finally:
                 shutil.rmtree(work, ignore_errors=True)
         raise_if_strict(log.losses, strict, str(src))
+    if opts.deferred is None:
+        cached = Sdf.Layer.Find(str(dst))
+        if cached is not None:  # a layer this process read before: show the new file
+            cached.Reload(True)
     return [dst]
 
 
