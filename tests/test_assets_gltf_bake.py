@@ -291,6 +291,11 @@ def test_skin_posed_at_a_time_by_hand(tmp_path: Path) -> None:
     got = accessor(doc1, b1, doc1["meshes"][0]["primitives"][0]["attributes"]["POSITION"])
     np.testing.assert_allclose(got, transformed(GENERAL, expected), atol=1e-5)
     assert "skin" not in doc1["nodes"][0]
+    baked = doc1["meshes"][0]["primitives"][0]["attributes"]
+    assert "JOINTS_0" not in baked and "WEIGHTS_0" not in baked
+    # the buffer that held only joints and weights is gone, none is left empty
+    assert len(doc1["buffers"]) == len(doc0["buffers"]) - 1
+    assert all(b["byteLength"] > 0 for b in doc1["buffers"])
     assert "animations" not in doc1  # its one channel drove a node transform
     assert doc1["skins"][0]["joints"] == doc0["skins"][0]["joints"]
     np.testing.assert_array_equal(

@@ -91,6 +91,36 @@ def world_vertices(path: Path) -> np.ndarray:
     )
 
 
+def skinned_vertices(path: Path) -> np.ndarray:
+    """World positions of skinned meshes at their authored pose, by hand: the sum over
+    joints of weight · (joint world · inverse bind matrix) · vertex."""
+    from test_assets_gltf_bake import accessor, load
+
+    doc, bufs = load(path)
+    nodes = doc["nodes"]
+    parent = {c: i for i, n in enumerate(nodes) for c in n.get("children", [])}
+
+    def world(i: int) -> np.ndarray:
+        return trs_matrix(nodes[i]) if i not in parent else world(parent[i]) @ trs_matrix(nodes[i])
+
+    out = []
+    for node in nodes:
+        if "skin" not in node:
+            continue
+        skin = doc["skins"][node["skin"]]
+        ibm = accessor(doc, bufs, skin["inverseBindMatrices"]).reshape(-1, 4, 4)
+        joints = [world(j) @ ibm[k].T for k, j in enumerate(skin["joints"])]
+        for prim in doc["meshes"][node["mesh"]]["primitives"]:
+            attrs = prim["attributes"]
+            pos = accessor(doc, bufs, attrs["POSITION"])
+            js = accessor(doc, bufs, attrs["JOINTS_0"]).astype(int)
+            ws = accessor(doc, bufs, attrs["WEIGHTS_0"])
+            for p, jrow, wrow in zip(pos, js, ws, strict=True):
+                mat = sum(w * joints[j] for j, w in zip(jrow, wrow, strict=True))
+                out.append((mat @ np.append(p, 1.0))[:3])
+    return np.array(out)
+
+
 def transformed(m: np.ndarray, points: np.ndarray) -> np.ndarray:
     return points @ m[:3, :3].T + m[:3, 3]
 
@@ -124,11 +154,14 @@ def test_root_keeps_everything_but_the_roots(tmp_path: Path, src: Path, m: np.nd
         assert {k: v for k, v in a.items() if k not in TRANSFORM_KEYS} == {
             k: v for k, v in b.items() if k not in TRANSFORM_KEYS
         }, i
-        if i in roots:
+        if i in roots and "skin" not in b:
             np.testing.assert_allclose(trs_matrix(a), m @ trs_matrix(b), atol=1e-12)
-        else:
+        else:  # a skinned mesh node's transform is ignored by glTF: left alone
             assert a == b, i
-    assert_close_rel(world_vertices(dst), transformed(m, world_vertices(src)), src.name)
+    if before.get("skins"):
+        assert_close_rel(skinned_vertices(dst), transformed(m, skinned_vertices(src)))
+    else:
+        assert_close_rel(world_vertices(dst), transformed(m, world_vertices(src)), src.name)
 
 
 def test_external_buffer_copied_beside_the_output(tmp_path: Path) -> None:

@@ -115,7 +115,8 @@ def bake_edit(
         skin = nodes[i].pop("skin")
         log.loss(
             "skin-posed",
-            f"skin {skin} posed at t={time:g} s and baked; the node is no longer skinned",
+            f"skin {skin} posed at t={time:g} s and baked; the node is no longer skinned "
+            "(its mesh's JOINTS_n / WEIGHTS_n removed)",
             f"/nodes/{i}",
         )
     if time is not None:
@@ -267,6 +268,9 @@ class _Baker:
                         )
             if flip:
                 self._flip_winding(prim, where)
+            if skinned:  # joints and weights mean nothing once the skin is baked
+                for name in [a for a in attrs if a.startswith(("JOINTS_", "WEIGHTS_"))]:
+                    self.replaced.add(attrs.pop(name))
 
     def _attribute(self, index: int, name: str, mats: Array, where: str, vector: bool) -> int:
         key = (index, mats.round(12).tobytes(), f"{name}:{vector}")

@@ -142,4 +142,27 @@ def _repack(doc: GltfDocument, dropped: list[dict[str, Any]]) -> int:
         doc.buffers[b] = out
         doc.gltf["buffers"][b]["byteLength"] = len(out)
         doc.edited.add(b)
+    _drop_empty_buffers(doc, touched)
     return freed
+
+
+def _drop_empty_buffers(doc: GltfDocument, touched: set[int]) -> None:
+    """Remove the touched buffers left with no byte (glTF requires byteLength >= 1); a
+    GLB's buffer 0, its BIN chunk, stays."""
+    buffers = doc.gltf["buffers"]
+    empty = {
+        b for b in touched if buffers[b].get("byteLength", 0) == 0 and not (doc.glb and b == 0)
+    }
+    if not empty:
+        return
+    remap, kept, kept_data = {}, [], []
+    for i, (buf, data) in enumerate(zip(buffers, doc.buffers, strict=True)):
+        if i not in empty:
+            remap[i] = len(kept)
+            kept.append(buf)
+            kept_data.append(data)
+    for view in doc.gltf.get("bufferViews", []):
+        view["buffer"] = remap[view["buffer"]]
+    doc.gltf["buffers"] = kept
+    doc.buffers = kept_data
+    doc.edited = {remap[i] for i in doc.edited if i in remap}

@@ -5,7 +5,8 @@ root is animated and each product M·L of a root's local matrix L is a valid glT
 (decomposable into T·R·S: its linear part has orthogonal columns), the roots' own
 transforms are premultiplied; otherwise a new node ``xformtree_root`` holding M is
 appended to ``nodes`` (no existing index moves, so skins, animations and extensions that
-name nodes stay valid) and becomes each scene's only root. Meshes, accessors, buffers,
+name nodes stay valid) and becomes each scene's only root. A skinned mesh node's own
+transform, which glTF ignores (its joints place it), is left as it is. Meshes, accessors, buffers,
 materials, textures, skins, animations, cameras, lights, extensions and extras are
 unchanged.
 """
@@ -62,14 +63,17 @@ def root_edit(doc: GltfDocument, matrix: Array, log: LossLog) -> None:
         | {i for i, p in enumerate(parents) if p == -1}
     )
     animated = animated_nodes(gltf)
-    products = {r: matrix @ local_matrix(nodes[r]) for r in roots}
-    if not any(r in animated for r in roots) and all(is_trs_matrix(p) for p in products.values()):
+    # A skinned mesh node's own transform is ignored (its joints place it): left as it is.
+    products = {r: matrix @ local_matrix(nodes[r]) for r in roots if "skin" not in nodes[r]}
+    if not any(r in animated for r in products) and all(
+        is_trs_matrix(p) for p in products.values()
+    ):
         for r, p in products.items():
             node = nodes[r]
             for key in ("translation", "rotation", "scale"):
                 node.pop(key, None)
             node["matrix"] = matrix_list(p)
-        log.note(f"transform premultiplied into the {len(roots)} root node(s)")
+        log.note(f"transform premultiplied into the {len(products)} root node(s)")
         return
     scenes = gltf.get("scenes", [])
     for s, scene in enumerate(scenes):
@@ -90,5 +94,5 @@ def root_edit(doc: GltfDocument, matrix: Array, log: LossLog) -> None:
         for c in children:
             parents[c] = new
         scene["nodes"] = [new]
-    why = "animated" if any(r in animated for r in roots) else "not T·R·S after the transform"
+    why = "animated" if any(r in animated for r in products) else "not T·R·S after the transform"
     log.note(f"transform held by a new root node '{ROOT_NAME}' (root nodes {why})")
