@@ -487,3 +487,26 @@ def test_baking_beside_the_input_never_writes_over_its_buffer(tmp_path: Path) ->
     assert tmp_path / "ACMEBox_baked.bin" in result.outputs
     assert_same_points(world_vertices(dst), transformed(MIRROR, world_vertices(src)))
     assert_same_points(world_vertices(src), world_vertices(ACME))
+
+
+def test_compressed_geometry_is_refused_in_bake_and_kept_in_root_mode(tmp_path: Path) -> None:
+    doc = json.loads((ASSETS / "Cameras.gltf").read_text("utf-8-sig"))
+    doc["extensionsUsed"] = ["KHR_draco_mesh_compression"]
+    src = tmp_path / "draco.gltf"
+    src.write_text(json.dumps(doc))
+    with pytest.raises(XformtreeError, match="KHR_draco_mesh_compression"):
+        edit_asset(src, tmp_path / "out.gltf", GENERAL, mode="bake")
+    assert edit_asset(src, tmp_path / "out.gltf", GENERAL).losses == []
+
+
+def test_the_frozen_animation_can_be_named(tmp_path: Path) -> None:
+    doc = json.loads((ASSETS / "SimpleSkin.gltf").read_text("utf-8-sig"))
+    doc["animations"][0]["name"] = "wave"
+    src = tmp_path / "named.gltf"
+    src.write_text(json.dumps(doc))
+    a, b = tmp_path / "a.gltf", tmp_path / "b.gltf"
+    edit_asset(src, a, GENERAL, mode="bake", time=1.0, animation="wave")
+    edit_asset(src, b, GENERAL, mode="bake", time=1.0, animation=0)
+    assert load(a)[0] == load(b)[0]
+    with pytest.raises(XformtreeError, match="no animation named 'run'"):
+        edit_asset(src, a, GENERAL, mode="bake", time=1.0, animation="run")

@@ -225,3 +225,12 @@ def test_an_output_this_process_holds_open_is_read_anew(tmp_path: Path) -> None:
             world_points(dst)[key], transformed(UP_UNITS @ UP_UNITS, pts), atol=1e-9
         )
     assert held.identifier == Sdf.Layer.FindOrOpen(str(dst)).identifier
+
+
+@pytest.mark.parametrize(
+    "metrics", [{"upAxis": "X"}, {"metersPerUnit": 0.0}, {"units": "cm"}], ids=str
+)
+def test_bad_metrics_are_refused(tmp_path: Path, metrics: dict) -> None:
+    with pytest.raises(XformtreeError):
+        edit_asset(ASSEMBLY, tmp_path / "a.usda", np.eye(4), metrics=metrics)
+    assert list(tmp_path.iterdir()) == []

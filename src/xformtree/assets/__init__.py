@@ -9,7 +9,10 @@ pxr is imported only for USD files.
 
 from .losses import EditResult, Loss
 
-__all__ = ["EditResult", "Loss", "edit_asset", "plan_losses"]
+__all__ = ["EDITABLE_EXTENSIONS", "EditResult", "Loss", "edit_asset", "plan_losses"]
+
+#: The file extensions :func:`edit_asset` reads and writes (lowercase, with the dot).
+EDITABLE_EXTENSIONS = (".gltf", ".glb", ".usd", ".usda", ".usdc", ".usdz")
 
 
 def __getattr__(name: str):  # type: ignore[no-untyped-def]

@@ -60,7 +60,7 @@ def _run(
     flatten: bool,
     metrics: dict[str, Any] | None,
     strict: bool,
-    animation: int,
+    animation: int | str,
     write: bool,
     opts: atomic.WriteOptions,
 ) -> EditResult:
@@ -114,7 +114,7 @@ def _gltf(
     flatten: bool,
     metrics: dict[str, Any] | None,
     strict: bool,
-    animation: int,
+    animation: int | str,
     write: bool,
     opts: atomic.WriteOptions,
     log: LossLog,
@@ -156,7 +156,7 @@ def edit_asset(
     flatten: bool = False,
     metrics: dict[str, Any] | None = None,
     strict: bool = False,
-    animation: int = 0,
+    animation: int | str = 0,
     write_options: atomic.WriteOptions = _DEFAULT_WRITE,
 ) -> EditResult:
     """Write ``src`` with the transform ``matrix`` applied to ``dst`` (same format).
@@ -194,7 +194,7 @@ def plan_losses(
     time: float | None = None,
     flatten: bool = False,
     metrics: dict[str, Any] | None = None,
-    animation: int = 0,
+    animation: int | str = 0,
 ) -> EditResult:
     """What :func:`edit_asset` would keep and lose, without writing anything (a dry run):
     ``outputs`` is empty; an edit that would be refused raises the same error."""

@@ -51,7 +51,7 @@ def bake_edit(
     *,
     time: float | None = None,
     flatten: bool = False,
-    animation: int = 0,
+    animation: int | str = 0,
 ) -> None:
     """Bake ``matrix`` and every node transform into the geometry of ``doc`` (in place)."""
     gltf = doc.gltf
@@ -68,6 +68,7 @@ def bake_edit(
         raise XformtreeError(
             f"cannot bake: {' and '.join(what)}; give a time to freeze them at", file=file
         )
+    _refuse_compressed(gltf, file)
     for i, n in enumerate(nodes):
         if "EXT_mesh_gpu_instancing" in n.get("extensions", {}):
             raise XformtreeError(
@@ -131,6 +132,19 @@ def bake_edit(
             log.note("replaced vertex data left in the buffers (an extension may refer to it)")
     if not jobs:
         log.note("the file has no mesh: only node transforms changed")
+
+
+#: Extensions that hold geometry in a compressed form this bake cannot decode.
+_COMPRESSED = ("KHR_draco_mesh_compression", "EXT_meshopt_compression", "KHR_meshopt_compression")
+
+
+def _refuse_compressed(gltf: dict[str, Any], file: str) -> None:
+    used = [e for e in gltf.get("extensionsUsed", []) if e in _COMPRESSED]
+    if used:
+        raise XformtreeError(
+            f"cannot bake geometry compressed with {', '.join(used)} (root mode keeps it)",
+            file=file,
+        )
 
 
 def _names(nodes: list[dict[str, Any]], indices: Any) -> str:

@@ -25,6 +25,7 @@ if TYPE_CHECKING:
 __all__ = [
     "TRS_PATHS",
     "animated_nodes",
+    "animation_index",
     "local_matrix",
     "matrix_from_trs",
     "node_parents",
@@ -170,17 +171,31 @@ def sample_channel(doc: GltfDocument, animation: int, channel: int, t: float) ->
     return out
 
 
-def trs_local_matrices(doc: GltfDocument, t: float | None, animation: int = 0) -> list[Array]:
-    """Local matrices of every node: as authored, or with ``animation``'s channels sampled
-    at ``t`` (seconds) when ``t`` is given."""
+def animation_index(gltf: dict[str, Any], animation: int | str) -> int:
+    """The index of an animation given by index or by name."""
+    anims = gltf.get("animations", [])
+    if isinstance(animation, str):
+        for i, anim in enumerate(anims):
+            if anim.get("name") == animation:
+                return i
+        if not animation.isdigit():
+            raise XformtreeError(f"no animation named {animation!r}")
+        animation = int(animation)
+    if not 0 <= animation < len(anims):
+        raise XformtreeError(f"no animation {animation}: the file has {len(anims)}")
+    return animation
+
+
+def trs_local_matrices(doc: GltfDocument, t: float | None, animation: int | str = 0) -> list[Array]:
+    """Local matrices of every node: as authored, or with ``animation``'s (index or name)
+    channels sampled at ``t`` (seconds) when ``t`` is given."""
     nodes = doc.gltf.get("nodes", [])
     if t is None:
         return [local_matrix(n) for n in nodes]
     overrides: dict[int, dict[str, Array]] = {}
     anims = doc.gltf.get("animations", [])
     if anims:
-        if not 0 <= animation < len(anims):
-            raise XformtreeError(f"no animation {animation}: the file has {len(anims)}")
+        animation = animation_index(doc.gltf, animation)
         for node, channels in animated_nodes(doc.gltf).items():
             for a, c, path in channels:
                 if a == animation and path in TRS_PATHS:

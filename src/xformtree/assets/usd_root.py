@@ -151,6 +151,18 @@ def _author_op(layer: Any, prim: Any, matrix: Array) -> None:
     order_attr.default = Vt.TokenArray(order)
 
 
+def _check_metrics(metrics: dict[str, Any]) -> None:
+    unknown = set(metrics) - {"upAxis", "metersPerUnit"}
+    if unknown:
+        raise XformtreeError(f"unknown stage metrics {sorted(unknown)}: upAxis, metersPerUnit")
+    if "upAxis" in metrics and str(metrics["upAxis"]).upper() not in ("Y", "Z"):
+        raise XformtreeError(f"upAxis must be Y or Z, got {metrics['upAxis']!r}")
+    if "metersPerUnit" in metrics:
+        value = float(metrics["metersPerUnit"])
+        if not (np.isfinite(value) and value > 0):
+            raise XformtreeError(f"metersPerUnit must be positive, got {value!r}")
+
+
 def _usda_source(src: Path) -> bool:
     with open(src, "rb") as fh:
         return not fh.read(8).startswith(b"PXR-USDC")
@@ -190,9 +202,7 @@ def usd_edit(
     if not has_mesh:
         log.note("the stage has no geometry (no Gprim)")
     if metrics:
-        unknown = set(metrics) - {"upAxis", "metersPerUnit"}
-        if unknown:
-            raise XformtreeError(f"unknown stage metrics {sorted(unknown)}: upAxis, metersPerUnit")
+        _check_metrics(metrics)
         log.note(
             "stage metadata set ("
             + ", ".join(f"{k}={v}" for k, v in metrics.items())
