@@ -1,6 +1,6 @@
 """Baking a 4x4 transform into a mesh.
 
-Conventions (SPEC.md): column vectors, ``v' = M·v`` with M affine (last row 0 0 0 1), the
+Conventions: column vectors, ``v' = M·v`` with M affine (last row 0 0 0 1), the
 linear part ``A = M[:3, :3]`` and translation ``t = M[:3, 3]``.
 
 - Vertices (points, w = 1): ``v' = A·v + t``.
@@ -20,16 +20,22 @@ temporaries stay in cache) as one matrix product per block on rows of four verti
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import XformtreeError
-from ..transform.affine import check_affine
+from ..transform.affine import check_affine, normal_matrix, singular
 from .formats import Mesh
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
 __all__ = [
     "bake",
     "check_bakeable",
+    "check_float32_result",
     "reverse_winding",
     "reversed_corner_order",
     "transform_normals_fast",
@@ -41,7 +47,6 @@ Array = NDArray[np.float64]
 _GROUP = 4  # vertices per row of the grouped product
 _BLOCK = 2048  # grouped rows per block (8192 vertices)
 _SMALL = 4096  # below this many rows, one plain (n, 3) @ (3, 3) product is faster
-_SINGULAR_RTOL = 3 * np.finfo(np.float64).eps  # as affine.py and numpy's matrix_rank
 
 
 def check_bakeable(matrix: ArrayLike) -> tuple[Array, float]:
@@ -53,8 +58,7 @@ def check_bakeable(matrix: ArrayLike) -> tuple[Array, float]:
     if m.shape != (4, 4):
         raise XformtreeError(f"expected one (4, 4) transform, got shape {m.shape}")
     lin = m[:3, :3]
-    sv = np.linalg.svd(lin, compute_uv=False)
-    if not sv[0] > 0 or sv[-1] <= _SINGULAR_RTOL * sv[0]:
+    if singular(lin):
         raise XformtreeError(
             "the transform is singular (a zero scale?): its linear part has no inverse, "
             "so normals and winding are undefined"
@@ -99,7 +103,7 @@ def transform_normals_fast(normals: ArrayLike, matrix: ArrayLike) -> Array:
     m = check_affine(matrix, "transform")
     src = np.ascontiguousarray(normals, dtype=np.float64).reshape(-1, 3)
     out = np.empty_like(src)
-    inv = np.linalg.inv(m[:3, :3])  # rows: n @ inv = (inv.T @ n).T
+    inv = normal_matrix(m).T  # rows: n @ A⁻¹ = (A⁻ᵀ·n)ᵀ
     n = src.shape[0]
     head = n - n % _GROUP if n >= _SMALL else 0
     if head:
@@ -189,3 +193,46 @@ def bake(mesh: Mesh, matrix: ArrayLike) -> Mesh:
     if det < 0:
         baked = reverse_winding(baked)
     return baked
+
+
+_F32_MAX = float(np.finfo(np.float32).max)
+_F32_TINY = float(np.finfo(np.float32).tiny)
+
+
+def _box(meshes: Sequence[Mesh]) -> tuple[Array, Array] | None:
+    """(min, max) corners of the meshes' joint bounding box (None without vertices); NaN
+    coordinates propagate."""
+    los, his = [], []
+    for m in meshes:
+        if m.n_vertices:
+            los.append(m.vertices.min(axis=0))
+            his.append(m.vertices.max(axis=0))
+    if not los:
+        return None
+    return np.min(los, axis=0), np.max(his, axis=0)
+
+
+def check_float32_result(before: Sequence[Mesh], after: Sequence[Mesh]) -> None:
+    """XformtreeError unless baked meshes survive the 32-bit floats mesh files store:
+    every coordinate finite and within float32 range (no inf vertices), and the geometry
+    not collapsed (the input had an extent, the output's float32 vertices have none: all
+    extents 0 or below float32's smallest normal number). Casting is monotonic, so the
+    float32 box is the cast of the float64 box: two reductions per mesh, no copy."""
+    box = _box(after)
+    if box is None:
+        return
+    lo, hi = box
+    top = float(max(np.max(np.abs(lo)), np.max(np.abs(hi))))
+    if not top <= _F32_MAX:  # also NaN
+        raise XformtreeError(
+            f"the transformed vertices overflow 32-bit floats (largest coordinate {top:.3g}, "
+            f"the limit is {_F32_MAX:.3g}): the output would hold inf vertices"
+        )
+    old = _box(before)
+    had = float(np.max(old[1] - old[0])) if old is not None else 0.0
+    has = float(np.max(hi.astype(np.float32).astype(np.float64) - lo.astype(np.float32)))
+    if had > 0 and not has > _F32_TINY:
+        raise XformtreeError(
+            f"the transform collapses the geometry to a point in 32-bit floats (extent "
+            f"{had:.3g} becomes {has:.3g}): the output would have no shape"
+        )
