@@ -483,8 +483,9 @@ def test_baking_beside_the_input_never_writes_over_its_buffer(tmp_path: Path) ->
     dst = tmp_path / "ACMEBox_baked.gltf"
     result = edit_asset(src, dst, MIRROR, mode="bake")
     assert (tmp_path / "ACMEBox.bin").read_bytes() == original
-    assert json.loads(dst.read_text())["buffers"][0]["uri"] == "ACMEBox_baked.bin"
-    assert tmp_path / "ACMEBox_baked.bin" in result.outputs
+    uri = json.loads(dst.read_text())["buffers"][0]["uri"]
+    assert uri.startswith("ACMEBox_baked.") and uri.endswith(".bin")
+    assert tmp_path / uri in result.outputs
     assert_same_points(world_vertices(dst), transformed(MIRROR, world_vertices(src)))
     assert_same_points(world_vertices(src), world_vertices(ACME))
 

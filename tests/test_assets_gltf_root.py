@@ -8,6 +8,7 @@ composes from the output equal M times the ones it composes from the input.
 from __future__ import annotations
 
 import base64
+import hashlib
 import json
 import shutil
 import struct
@@ -67,6 +68,21 @@ def document(path: Path) -> tuple[dict, bytes | None]:
     if path.suffix == ".glb":
         return split_glb(path)
     return json.loads(path.read_text("utf-8-sig")), None
+
+
+def buffer_bytes(path: Path, doc: dict) -> list[tuple[int, bytes | None]]:
+    """Each buffer's byteLength and its bytes (external files read; data URIs decoded)."""
+    out = []
+    for b in doc.get("buffers", []):
+        uri = b.get("uri")
+        if uri is None:
+            data = None  # the GLB BIN chunk, compared separately
+        elif uri.startswith("data:"):
+            data = base64.b64decode(uri.split(",", 1)[1])
+        else:
+            data = (path.parent / uri).read_bytes()
+        out.append((b["byteLength"], data))
+    return out
 
 
 def trs_matrix(node: dict) -> np.ndarray:
@@ -145,8 +161,9 @@ def test_root_keeps_everything_but_the_roots(tmp_path: Path, src: Path, m: np.nd
     after, bin_after = document(dst)
     assert bin_after == bin_before  # the GLB BIN chunk byte for byte
     for key in set(before) | set(after):
-        if key not in ("nodes", "scenes"):
+        if key not in ("nodes", "scenes", "buffers"):
             assert after.get(key) == before.get(key), key
+    assert buffer_bytes(dst, after) == buffer_bytes(src, before)
     assert after["scenes"] == before["scenes"]
     assert len(after["nodes"]) == len(before["nodes"])
     roots = {r for s in before.get("scenes", []) for r in s["nodes"]}
@@ -164,14 +181,20 @@ def test_root_keeps_everything_but_the_roots(tmp_path: Path, src: Path, m: np.nd
         assert_close_rel(world_vertices(dst), transformed(m, world_vertices(src)), src.name)
 
 
-def test_external_buffer_copied_beside_the_output(tmp_path: Path) -> None:
+def test_external_buffer_copied_beside_the_output_named_by_content(tmp_path: Path) -> None:
     dst = tmp_path / "ACMEBox.gltf"
     result = edit_asset(ACME, dst, UP_UNITS)
-    assert (tmp_path / "ACMEBox.bin").read_bytes() == ACME.with_suffix(".bin").read_bytes()
-    assert set(result.outputs) == {dst, tmp_path / "ACMEBox.bin"}
     after = json.loads(dst.read_text())
-    assert after["buffers"] == json.loads(ACME.read_text())["buffers"]
+    (buf,) = after["buffers"]
+    data = ACME.with_suffix(".bin").read_bytes()
+    assert buf["uri"] == f"ACMEBox.{hashlib.sha256(data).hexdigest()[:16]}.bin"
+    assert (tmp_path / buf["uri"]).read_bytes() == data
+    assert set(result.outputs) == {dst, tmp_path / buf["uri"]}
     assert after["extensionsRequired"] == ["ACME_gizmo"]
+    # written again with other bytes (a bake): one buffer is left, the one it names
+    edit_asset(ACME, dst, UP_UNITS, mode="bake")
+    bins = sorted(p.name for p in tmp_path.iterdir() if p.suffix == ".bin")
+    assert bins == [json.loads(dst.read_text())["buffers"][0]["uri"]] and bins != [buf["uri"]]
 
 
 def _gltf_with_external_image(folder: Path, image_uri: str) -> Path:
@@ -208,10 +231,12 @@ def test_external_images_copied_or_referenced(tmp_path: Path) -> None:
     assert (dst.parent / "textures/logo.png").read_bytes() == (
         src_dir / "textures/logo.png"
     ).read_bytes()
-    assert (dst.parent / "box_data.bin").read_bytes() == (src_dir / "box_data.bin").read_bytes()
+    assert buffer_bytes(dst, json.loads(dst.read_text())) == buffer_bytes(
+        src, json.loads(src.read_text())
+    )
     assert dst in result.outputs and dst.parent / "textures/logo.png" in result.outputs
     before, after = json.loads(src.read_text()), json.loads(dst.read_text())
-    for key in ("images", "buffers", "materials", "textures", "samplers", "extras"):
+    for key in ("images", "materials", "textures", "samplers", "extras"):
         assert after[key] == before[key], key
     assert_close_rel(world_vertices(dst), transformed(UP_UNITS, world_vertices(src)))
 
@@ -304,11 +329,3 @@ def test_broken_gltf_is_a_located_error(tmp_path: Path) -> None:
     with pytest.raises(XformtreeError) as info:
         edit_asset(bad, tmp_path / "o.gltf", np.eye(4))
     assert info.value.file == str(bad) and info.value.line == 2
-
-
-def test_a_buffer_named_after_its_document_follows_the_output_name(tmp_path: Path) -> None:
-    dst = tmp_path / "renamed.gltf"
-    edit_asset(ACME, dst, UP_UNITS)
-    assert json.loads(dst.read_text())["buffers"][0]["uri"] == "renamed.bin"
-    assert (tmp_path / "renamed.bin").read_bytes() == ACME.with_suffix(".bin").read_bytes()
-    assert not (tmp_path / "ACMEBox.bin").exists()

@@ -306,36 +306,29 @@ def write_gltf(
     doc: GltfDocument, dst: str | os.PathLike[str], opts: atomic.WriteOptions = _DEFAULT_WRITE
 ) -> list[Path]:
     """Write ``doc`` to ``dst`` (same container as it was read: .glb or .gltf) with its
-    external buffers and images: unchanged files that a relative URI names are copied
-    beside ``dst`` under the same relative name (or left alone when ``dst`` is in the
-    source folder), others are referenced by a path relative to ``dst``. Side files are
+    external buffers and images. A buffer that is written (edited, or copied to another
+    folder) is named by its content, ``<dst stem>.<hash>.bin``, so an old document never
+    pairs with a new buffer, and the ones a previous version left are removed; images that
+    a relative URI names are copied beside ``dst`` under the same relative name; files
+    already where the output looks for them (the source folder), and files outside the
+    source folder, are referenced where they are. Side files are
     committed first and the document last (:func:`xformtree.io.atomic.write_files`).
     Returns the main file, then the side files."""
     dst = Path(dst)
     gltf = doc.gltf
-    same_folder = dst.parent.resolve() == doc.path.parent.resolve()
     side: dict[str, bytes] = {}
 
     def place(uri: str, data: bytes | None, holder: dict[str, Any], buffer: bool) -> None:
         """Put an external file's new ``data`` (or, None, the source file unchanged)
         where the output's URI resolves from ``dst``."""
         src = doc.uri_path(uri)
-        if not _safe_relative(uri):
-            name = src.name
-            if data is None:
-                if not uri.startswith(("http://", "https://")):
-                    holder["uri"] = _relative_uri(src, dst.parent)
-                return
-        else:
-            name = unquote(uri)
-        if buffer and Path(name).parent == Path(".") and Path(name).stem == doc.path.stem:
-            name = dst.stem + Path(name).suffix  # "scene.bin" beside "scene.gltf" follows it
-        if data is not None and (dst.parent / name).resolve() == src.resolve():
-            name = f"{dst.stem}_{Path(name).name}"  # never write over an input file
-        if name != unquote(uri):
-            holder["uri"] = quote(name)
-        if data is None and same_folder and name == unquote(uri):
-            return  # the file is already where the output looks for it
+        relative = _safe_relative(uri)
+        if data is None and (
+            not relative or (dst.parent / unquote(uri)).resolve() == src.resolve()
+        ):
+            if not relative and not uri.startswith(("http://", "https://")):
+                holder["uri"] = _relative_uri(src, dst.parent)
+            return  # referenced where it is
         if data is None:
             try:
                 data = src.read_bytes()
@@ -343,6 +336,11 @@ def write_gltf(
                 raise XformtreeError(
                     f"{uri} cannot be read: {e.strerror or e}", file=str(doc.path)
                 ) from None
+        if buffer:  # named by its content: an old .gltf never meets a new buffer
+            name = atomic.content_name(dst.stem, data, ".bin")
+            holder["uri"] = quote(name)
+        else:
+            name = unquote(uri)
         side[name] = bytes(data)
 
     bin_payload: bytes | None = None
@@ -377,7 +375,8 @@ def write_gltf(
     side.pop(dst.name, None)
     for name in side:
         (dst.parent / name).parent.mkdir(parents=True, exist_ok=True)
-    atomic.write_files(dst, {**side, dst.name: main}, opts)
+    stale = atomic.content_pattern(dst.stem, ".bin") if not doc.glb else None
+    atomic.write_files(dst, {**side, dst.name: main}, opts, stale=stale)
     return [dst, *(dst.parent / name for name in side)]
 
 
