@@ -178,7 +178,9 @@ def test_usdz_in_usdz_out_with_its_time_samples(tmp_path: Path) -> None:
 
 def test_metrics_are_set_instead_of_a_matrix(tmp_path: Path) -> None:
     dst = tmp_path / "a.usda"
-    result = edit_asset(ASSEMBLY, dst, np.eye(4), metrics={"upAxis": "Y", "metersPerUnit": 1.0})
+    result = edit_asset(
+        ASSEMBLY, dst, UP_UNITS, metrics={"upAxis": "Y", "metersPerUnit": 1.0}, metrics_only=True
+    )
     assert result.losses == []
     stage = Usd.Stage.Open(str(dst))
     assert UsdGeom.GetStageUpAxis(stage) == "Y"
@@ -234,3 +236,13 @@ def test_bad_metrics_are_refused(tmp_path: Path, metrics: dict) -> None:
     with pytest.raises(XformtreeError):
         edit_asset(ASSEMBLY, tmp_path / "a.usda", np.eye(4), metrics=metrics)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_metrics_recorded_with_the_transform(tmp_path: Path) -> None:
+    dst = tmp_path / "a.usda"
+    result = edit_asset(ASSEMBLY, dst, UP_UNITS, metrics={"upAxis": "Y", "metersPerUnit": 1.0})
+    stage = Usd.Stage.Open(str(dst))
+    assert UsdGeom.GetStageUpAxis(stage) == "Y"
+    assert UsdGeom.GetStageMetersPerUnit(stage) == 1.0
+    assert_points_moved(ASSEMBLY, dst, UP_UNITS)
+    assert result.meshes == 13 and result.vertices > 0 and result.faces > 0

@@ -59,6 +59,7 @@ def _run(
     time: float | None,
     flatten: bool,
     metrics: dict[str, Any] | None,
+    metrics_only: bool,
     strict: bool,
     animation: int | str,
     write: bool,
@@ -78,7 +79,19 @@ def _run(
     log = LossLog()
     if ext in GLTF_EXTENSIONS:
         outputs = _gltf(
-            src, dst, m, mode, time, flatten, metrics, strict, animation, write, opts, log
+            src,
+            dst,
+            m,
+            mode,
+            time,
+            flatten,
+            metrics,
+            metrics_only,
+            strict,
+            animation,
+            write,
+            opts,
+            log,
         )
     elif ext in USD_EXTENSIONS:
         from .usd_root import usd_edit
@@ -91,6 +104,7 @@ def _run(
             mode=mode,
             time=time,
             metrics=metrics,
+            metrics_only=metrics_only,
             flatten=flatten,
             strict=strict,
             write=write,
@@ -102,7 +116,14 @@ def _run(
             + ", ".join(GLTF_EXTENSIONS + USD_EXTENSIONS),
             file=str(src),
         )
-    return EditResult(outputs=outputs, losses=list(log.losses), notes=list(log.notes))
+    return EditResult(
+        outputs=outputs,
+        losses=list(log.losses),
+        notes=list(log.notes),
+        vertices=log.counts.get("vertices", 0),
+        faces=log.counts.get("faces", 0),
+        meshes=log.counts.get("meshes", 0),
+    )
 
 
 def _gltf(
@@ -113,13 +134,14 @@ def _gltf(
     time: float | None,
     flatten: bool,
     metrics: dict[str, Any] | None,
+    metrics_only: bool,
     strict: bool,
     animation: int | str,
     write: bool,
     opts: atomic.WriteOptions,
     log: LossLog,
 ) -> list[Path]:
-    from .gltf_doc import read_gltf, write_gltf
+    from .gltf_doc import mesh_counts, read_gltf, write_gltf
 
     doc = read_gltf(src)
     if not doc.gltf.get("meshes"):
@@ -141,6 +163,7 @@ def _gltf(
 
         bake_edit(doc, m, log, time=time, flatten=flatten, animation=animation)
     raise_if_strict(log.losses, strict, str(src))
+    log.counts = mesh_counts(doc)
     if not write:
         return [dst]
     return write_gltf(doc, dst, opts)
@@ -155,6 +178,7 @@ def edit_asset(
     time: float | None = None,
     flatten: bool = False,
     metrics: dict[str, Any] | None = None,
+    metrics_only: bool = False,
     strict: bool = False,
     animation: int | str = 0,
     write_options: atomic.WriteOptions = _DEFAULT_WRITE,
@@ -166,8 +190,10 @@ def edit_asset(
     ``time``: bake mode's frozen time (glTF: seconds, animated nodes and skins; USD: time
     codes). ``flatten``:
     glTF bake: every node a root; USD: one flattened layer. ``metrics``: USD only,
-    ``{"upAxis": "Y"|"Z", "metersPerUnit": float}`` authored instead of the matrix (pass
-    it only when the matrix is nothing but that change). ``strict``: any loss is an
+    ``{"upAxis": "Y"|"Z", "metersPerUnit": float}``, the output stage's metadata (what the
+    transform leads to); ``metrics_only``: root mode authors them instead of the matrix
+    (pass it only when the matrix is nothing but that change; glTF, which has no such
+    metadata, gets the matrix). ``strict``: any loss is an
     XformtreeError and nothing is written. ``animation``: which glTF animation ``time``
     samples. Returns the outputs written, the named losses and notes.
     """
@@ -179,6 +205,7 @@ def edit_asset(
         time=time,
         flatten=flatten,
         metrics=metrics,
+        metrics_only=metrics_only,
         strict=strict,
         animation=animation,
         write=True,
@@ -194,6 +221,7 @@ def plan_losses(
     time: float | None = None,
     flatten: bool = False,
     metrics: dict[str, Any] | None = None,
+    metrics_only: bool = False,
     animation: int | str = 0,
 ) -> EditResult:
     """What :func:`edit_asset` would keep and lose, without writing anything (a dry run):
@@ -207,6 +235,7 @@ def plan_losses(
         time=time,
         flatten=flatten,
         metrics=metrics,
+        metrics_only=metrics_only,
         strict=False,
         animation=animation,
         write=False,

@@ -32,6 +32,7 @@ __all__ = [
     "COMPONENTS",
     "FLOAT",
     "GltfDocument",
+    "mesh_counts",
     "read_gltf",
     "write_gltf",
 ]
@@ -240,16 +241,19 @@ def read_gltf(path: str | os.PathLike[str]) -> GltfDocument:
     glb = raw[:4] == b"glTF"
     if glb:
         if len(raw) < 20:
-            raise XformtreeError("truncated GLB header", file=str(path))
+            raise XformtreeError("cannot read this glb file (truncated header)", file=str(path))
         magic, version, length = struct.unpack_from("<III", raw, 0)
         if magic != GLB_MAGIC or version != 2:
-            raise XformtreeError(f"GLB version {version}: only glTF 2.0 is read", file=str(path))
+            raise XformtreeError(
+                f"cannot read this glb file (version {version}: only glTF 2.0 is read)",
+                file=str(path),
+            )
         pos, json_bytes = 12, None
         while pos + 8 <= min(length, len(raw)):
             size, ctype = struct.unpack_from("<II", raw, pos)
             body = raw[pos + 8 : pos + 8 + size]
             if len(body) < size:
-                raise XformtreeError("truncated GLB chunk", file=str(path))
+                raise XformtreeError("cannot read this glb file (truncated chunk)", file=str(path))
             if json_bytes is None and ctype == CHUNK_JSON:
                 json_bytes = body
             elif bin_chunk is None and ctype == CHUNK_BIN and not chunks:
@@ -258,21 +262,29 @@ def read_gltf(path: str | os.PathLike[str]) -> GltfDocument:
                 chunks.append((ctype, body))
             pos += 8 + size
         if json_bytes is None:
-            raise XformtreeError("GLB without a JSON chunk", file=str(path))
+            raise XformtreeError("cannot read this glb file (no JSON chunk)", file=str(path))
         text = json_bytes
     else:
         text = raw
+    kind = "glb" if glb else "gltf"
     try:
         gltf = json.loads(text.decode("utf-8-sig"))
     except UnicodeDecodeError as e:
-        raise XformtreeError(f"glTF JSON is not UTF-8: {e}", file=str(path)) from None
+        raise XformtreeError(
+            f"cannot read this {kind} file (JSON not UTF-8: {e})", file=str(path)
+        ) from None
     except json.JSONDecodeError as e:
         raise XformtreeError(
-            f"bad glTF JSON: {e.msg}", file=str(path), line=e.lineno, col=e.colno
+            f"cannot read this {kind} file (not JSON: {e.msg})",
+            file=str(path),
+            line=e.lineno,
+            col=e.colno,
         ) from None
     version = str(gltf.get("asset", {}).get("version", "")) if isinstance(gltf, dict) else ""
     if not version.startswith("2"):
-        raise XformtreeError("not a glTF 2.0 document (asset.version)", file=str(path))
+        raise XformtreeError(
+            f"cannot read this {kind} file (not glTF 2.0: asset.version)", file=str(path)
+        )
     doc = GltfDocument(path, gltf, [], glb, chunks)
     for i, buf in enumerate(gltf.get("buffers", [])):
         uri = buf.get("uri")
@@ -393,3 +405,38 @@ def _glb_bytes(
         parts += [struct.pack("<II", len(body), ctype), body]
     total = 12 + sum(len(p) for p in parts)
     return struct.pack("<III", GLB_MAGIC, 2, total) + b"".join(parts)
+
+
+def mesh_counts(doc: GltfDocument) -> dict[str, int]:
+    """Vertices, triangles (or points, lines) and mesh primitives of the meshes the
+    scenes' nodes place, counted once per placement."""
+    gltf = doc.gltf
+    nodes = gltf.get("nodes", [])
+    accessors = gltf.get("accessors", [])
+    counts = {"vertices": 0, "faces": 0, "meshes": 0}
+    stack = [r for scene in gltf.get("scenes", []) for r in scene.get("nodes", [])]
+    if not gltf.get("scenes"):
+        children = {c for n in nodes for c in n.get("children", [])}
+        stack = [i for i in range(len(nodes)) if i not in children]
+    seen: set[int] = set()
+    while stack:
+        i = stack.pop()
+        if i in seen or not 0 <= i < len(nodes):
+            continue
+        seen.add(i)
+        stack.extend(nodes[i].get("children", []))
+        if "mesh" not in nodes[i]:
+            continue
+        for prim in gltf["meshes"][nodes[i]["mesh"]].get("primitives", []):
+            n = (
+                accessors[prim["attributes"]["POSITION"]]["count"]
+                if "POSITION" in prim.get("attributes", {})
+                else 0
+            )
+            k = accessors[prim["indices"]]["count"] if "indices" in prim else n
+            mode = prim.get("mode", 4)
+            per = {4: k // 3, 5: max(k - 2, 0), 6: max(k - 2, 0), 1: k // 2, 0: k}
+            counts["vertices"] += n
+            counts["faces"] += per.get(mode, max(k - 1, 0))
+            counts["meshes"] += 1
+    return counts

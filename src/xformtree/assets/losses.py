@@ -35,11 +35,15 @@ class Loss:
 class EditResult:
     """What :func:`xformtree.assets.edit_asset` wrote: ``outputs`` (the main file first,
     then side files: buffers, images, in the order they were written), ``losses`` and
-    ``notes`` (strings)."""
+    ``notes`` (strings), and the output's ``vertices``, ``faces`` and ``meshes`` (mesh
+    primitives or Mesh prims, counted once per placement)."""
 
     outputs: list[Path] = field(default_factory=list)
     losses: list[Loss] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    vertices: int = 0
+    faces: int = 0
+    meshes: int = 0
 
     @property
     def warnings(self) -> list[str]:
@@ -53,6 +57,7 @@ class LossLog:
     def __init__(self) -> None:
         self.losses: list[Loss] = []
         self.notes: list[str] = []
+        self.counts: dict[str, int] = {}
 
     def loss(self, code: str, message: str, where: str = "") -> None:
         item = Loss(code, message, where)

@@ -8,9 +8,11 @@ prims (the root prim itself unless it is a Scope or another non-Xformable group)
 Sublayers, references and payloads are not opened for writing; relative asset paths are
 re-anchored so they resolve from the output's folder as they did from the input's.
 
-With ``metrics`` (``{"upAxis": "Z", "metersPerUnit": 0.01}``) the stage metadata are set
-instead and no op is authored. ``flatten`` writes the composed stage as one layer (then
-edited the same way). A ``.usdz`` is written as a new package holding the edited layer.
+``metrics`` (``{"upAxis": "Z", "metersPerUnit": 0.01}``) are set as the output's stage
+metadata (what the transform leads to); with ``metrics_only`` they are set instead of
+the op, for an edit that is nothing but an up-axis or unit change. ``flatten`` writes the
+composed stage as one layer (then edited the same way). A ``.usdz`` is written as a new
+package holding the edited layer.
 USD's row-vector matrices are transposed in one place: :func:`gf_from_matrix` and
 :func:`matrix_from_gf`. :func:`usd_edit` also runs bake mode (:mod:`.usd_bake`).
 """
@@ -177,6 +179,7 @@ def usd_edit(
     mode: str = "root",
     time: float | None = None,
     metrics: dict[str, Any] | None = None,
+    metrics_only: bool = False,
     flatten: bool = False,
     strict: bool = False,
     write: bool = True,
@@ -184,7 +187,9 @@ def usd_edit(
 ) -> list[Path]:
     """Edit ``src``'s root layer and write it to ``dst``: root mode (the module
     docstring) or bake mode (:mod:`xformtree.assets.usd_bake`, ``time`` in time codes).
-    With ``strict`` any loss is an XformtreeError and nothing is written."""
+    ``metrics`` are authored as the output's stage metadata; ``metrics_only`` (root mode)
+    authors them instead of the matrix. With ``strict`` any loss is an XformtreeError and
+    nothing is written. Mesh counts go to ``log.counts``."""
     from pxr import Sdf, Usd, UsdGeom, UsdUtils
 
     stage = _open_stage(src)
@@ -192,22 +197,25 @@ def usd_edit(
         from .usd_bake import check_bakeable, usd_bake_edit
 
         check_bakeable(stage, time, str(src))
-        if metrics:
-            log.note("stage metrics are set in root mode only: the transform is baked")
-            metrics = None
+        if metrics_only:
+            log.note("stage metrics alone are a root-mode edit: the transform is baked")
+            metrics_only = False
     elif time is not None:
         log.note("time ignored in root mode: time samples are kept")
     targets = edit_targets(stage) if mode == "root" else []
-    has_mesh = any(p.IsA(UsdGeom.Gprim) for p in stage.Traverse())
-    if not has_mesh:
+    log.counts = _mesh_counts(stage)
+    if not any(p.IsA(UsdGeom.Gprim) for p in stage.Traverse()):
         log.note("the stage has no geometry (no Gprim)")
     if metrics:
         _check_metrics(metrics)
         log.note(
             "stage metadata set ("
             + ", ".join(f"{k}={v}" for k, v in metrics.items())
+            + ("" if metrics_only else ") with the transform")
             + "); referenced layers keep their own (USD does not convert them)"
         )
+    if metrics_only and metrics:
+        pass
     elif mode == "bake":
         pass
     elif not targets:
@@ -244,8 +252,12 @@ def usd_edit(
             if not layer.Save():
                 raise XformtreeError("USD cannot save the output layer", file=str(dst))
             usd_bake_edit(Usd.Stage.Open(layer), matrix, time, log)
-        else:
-            _edit_stage(layer, targets, matrix, metrics)
+        elif not (metrics_only and metrics) and not np.array_equal(matrix, np.eye(4)):
+            for prim in targets:
+                _author_op(layer, prim, matrix)
+        for key, value in (metrics or {}).items():
+            value = str(value).upper() if key == "upAxis" else float(value)
+            layer.pseudoRoot.SetInfo(key, value)
         if not layer.Save():
             raise XformtreeError("USD cannot save the output layer", file=str(dst))
 
@@ -269,19 +281,15 @@ def usd_edit(
     return [dst]
 
 
-def _edit_stage(
-    layer: Any, targets: list[Any], matrix: Array, metrics: dict[str, Any] | None
-) -> int:
-    """Author the edit into ``layer`` (targets are prims of the source ``stage``)."""
-    if metrics:
-        for key in ("upAxis", "metersPerUnit"):
-            if key in metrics:
-                value = metrics[key]
-                value = str(value).upper() if key == "upAxis" else float(value)
-                layer.pseudoRoot.SetInfo(key, value)
-        return 0
-    if np.array_equal(matrix, np.eye(4)):
-        return 0
-    for prim in targets:
-        _author_op(layer, prim, matrix)
-    return len(targets)
+def _mesh_counts(stage: Any) -> dict[str, int]:
+    """Vertices, faces and meshes of the stage's Mesh prims (instance proxies included)."""
+    from pxr import Usd, UsdGeom
+
+    counts = {"vertices": 0, "faces": 0, "meshes": 0}
+    for prim in stage.Traverse(Usd.TraverseInstanceProxies()):
+        if prim.IsA(UsdGeom.Mesh):
+            mesh = UsdGeom.Mesh(prim)
+            counts["meshes"] += 1
+            counts["vertices"] += len(mesh.GetPointsAttr().Get() or [])
+            counts["faces"] += len(mesh.GetFaceVertexCountsAttr().Get() or [])
+    return counts
