@@ -128,6 +128,16 @@ after a kill, not after a power loss.
 --executor dask runs the same per-file work on a Dask cluster whose workers see the same
 input and output paths (a shared file system); -j is then ignored.
 
+glTF and USD files written in their own format come back whole. --mode root (their
+default) puts the transform above the roots (glTF: the roots' matrices or a new root
+node; USD: an op on the root layer's topmost prims, with --metrics only the stage's
+upAxis/metersPerUnit when nothing but those change); --mode bake (the only mode for OBJ,
+PLY, STL, OFF) writes world-space geometry with identity transforms (--flatten: one
+level). Materials, textures, UV sets, skins, animations, cameras, extensions, variants,
+references and payloads are kept; what a mode cannot keep is a warning per file
+(--strict: the file fails). Animated or skinned files are baked only at --time T
+(glTF: seconds; USD: time codes).
+
 \b
 Example:
   xft batch 'assets/**/*.obj' -o converted/ --up-from Y --up-to Z \\
@@ -162,6 +172,14 @@ Example:
 @click.option("--skip-existing", is_flag=True, help="Keep outputs that exist; do the rest.")
 @click.option("--overwrite", is_flag=True, help="Replace outputs that exist.")
 @click.option("--dry-run", is_flag=True, help="Print what would be written; write nothing.")
+@click.option("--mode", type=click.Choice(["root", "bake"]),
+              help="glTF/USD: transform above the roots or baked (default: root).")  # fmt: skip
+@click.option("--flatten", is_flag=True, help="Bake: one level of nodes; USD: one layer.")
+@click.option("--metrics", is_flag=True,
+              help="USD: up-axis/unit changes as stage metadata, not a matrix.")  # fmt: skip
+@click.option("--strict", is_flag=True, help="A file the mode cannot keep whole fails.")
+@click.option("--time", "time_", type=float, metavar="T",
+              help="Bake animated/skinned files at T (glTF s, USD time codes).")  # fmt: skip
 @click.option("--no-fsync", is_flag=True,
               help="Do not flush outputs to the disk before their rename: faster; still "
               "atomic if the run is killed, not if the machine loses power.")  # fmt: skip
@@ -188,6 +206,11 @@ def batch(
     skip_existing: bool,
     overwrite: bool,
     dry_run: bool,
+    mode: str | None,
+    flatten: bool,
+    metrics: bool,
+    strict: bool,
+    time_: float | None,
     no_fsync: bool,
 ) -> int:
     from xformtree.jobs import batch as lib
@@ -226,6 +249,11 @@ def batch(
         skip_existing=skip_existing,
         fsync=not no_fsync,
         report=report_path,
+        mode=mode,
+        flatten=flatten,
+        metrics=metrics,
+        strict=strict,
+        time=time_,
     )
     if dry_run:
         results = lib.dry_run(plan)

@@ -9,6 +9,7 @@ import stat
 from collections.abc import Sequence
 from pathlib import Path
 
+from ...assets import EDITABLE_EXTENSIONS
 from ...errors import XformtreeError
 from ...io import atomic, outputs
 from .tasks import BatchPlan, FileResult, FileTask
@@ -91,6 +92,11 @@ def plan_batch(
     skip_existing: bool = False,
     fsync: bool = True,
     report: str | os.PathLike[str] | None = None,
+    mode: str | None = None,
+    flatten: bool = False,
+    metrics: bool = False,
+    strict: bool = False,
+    time: float | None = None,
 ) -> BatchPlan:
     """Expand inputs (files, folders, quoted globs with ``**``), map each to its output and
     check the plan before any file is written.
@@ -102,11 +108,16 @@ def plan_batch(
     an existing file without ``overwrite``, or in a folder that is missing or not writable.
     Every input path gets a task or an entry saying why not. ``fsync=False`` skips
     flushing each output to the disk (still atomic against kills, not power loss).
+    ``mode``, ``flatten``, ``metrics``, ``strict``, ``time``: how glTF and USD files are
+    edited whole (see :class:`FileTask`); ``mode="root"`` needs the input's format out.
     """
     from ...mesh.formats import FORMATS, format_of, readable_extensions
 
     if overwrite and skip_existing:
         raise XformtreeError("--overwrite and --skip-existing exclude each other")
+    if mode not in (None, "root", "bake"):
+        raise XformtreeError(f"unknown mode {mode!r}: expected root or bake")
+    edit = {"mode": mode, "flatten": flatten, "metrics": metrics, "strict": strict, "time": time}
     out_root = Path(outdir)
     out_abs = Path(os.path.abspath(out_root)).resolve()
     if out_root.exists() and not out_root.is_dir():
@@ -163,7 +174,8 @@ def plan_batch(
                 continue
             out_fmt = to or ext
             out_path = out_root / rel.with_suffix(f".{out_fmt}")
-            if FORMATS[out_fmt].write is None:
+            whole = out_fmt == ext and f".{ext}" in EDITABLE_EXTENSIONS
+            if FORMATS[out_fmt].write is None and not whole:
                 message = (
                     f"{f}: writing {out_fmt} files is not supported: choose an output "
                     "format with --to"
@@ -191,6 +203,7 @@ def plan_batch(
                     fsync,
                     existed,
                     run,
+                    **edit,
                 )  # fmt: skip
             )
             index += 1

@@ -26,6 +26,14 @@ class FileTask:
     fsync: bool = True
     output_existed: bool = False  # when the run was planned
     run: str | None = None
+    # glTF and USD files kept whole (xformtree.assets.edit_asset): "root" or "bake"
+    # (None: root for those, bake for the others); flatten, stage metrics instead of a
+    # matrix, any loss an error, the time bake mode freezes animations at
+    mode: str | None = None
+    flatten: bool = False
+    metrics: bool = False
+    strict: bool = False
+    time: float | None = None
 
 
 @dataclass

@@ -12,6 +12,7 @@ from ...errors import XformtreeError
 from ...io import atomic, outputs
 from .plan import not_regular
 from .tasks import FileResult, FileTask
+from .transform import BatchTransform
 
 __all__ = ["GROUP_FILES", "GROUP_SECONDS", "process_file", "process_files"]
 
@@ -85,6 +86,15 @@ def _process(
             why = not_regular(task.input)
             if why is not None:
                 raise XformtreeError(why, file=task.input)
+            if _whole(task):
+                _edit_whole(task, out, overwrite, deferred, made, result)
+                return result
+            if task.mode == "root":
+                raise XformtreeError(
+                    "root mode keeps a glTF or USD file's hierarchy in the same format: "
+                    "this file can only be baked",
+                    file=task.input,
+                )
             asset = read_mesh_file(task.input)
             m = task.transform.matrix(asset.bounds if task.transform.needs_bounds else None)
             baked = [bake(mesh, m) for mesh in asset.meshes]
@@ -92,16 +102,7 @@ def _process(
             t = task.transform
             up = t.up_to if t.up_to is not None else asset.up_axis
             mpu = t.units_to if t.units_to is not None else asset.meters_per_unit
-            parent = out.parent
-            if made is None or parent not in made:
-                parent.mkdir(parents=True, exist_ok=True)
-                if made is not None:
-                    made.add(parent)
-            # the folder is fsync-ed once at the end of the run (or of the group), not
-            # after every file
-            opts = atomic.WriteOptions(overwrite, task.fsync, sync_folder=False, deferred=deferred)
-            if deferred is not None:
-                deferred.owner = task.index
+            opts = _write_options(task, out, overwrite, deferred, made)
             write_mesh_file(Asset(baked, up, mpu), out, task.fmt, opts=opts)
             result.status = "ok"
             result.vertices = sum(b.n_vertices for b in baked)
@@ -120,11 +121,98 @@ def _process(
             if deferred is not None:
                 deferred.discard(task.index)
         finally:
-            result.warnings = [
+            result.warnings += [
                 str(w.message) for w in caught if issubclass(w.category, XformtreeWarning)
             ]
             result.seconds = time.perf_counter() - start
     return result
+
+
+def _write_options(
+    task: FileTask,
+    out: Path,
+    overwrite: bool,
+    deferred: atomic.DeferredCommits | None,
+    made: set[Path] | None,
+) -> atomic.WriteOptions:
+    """The output's folder made (once per run) and how it is written: the folder is
+    fsync-ed once at the end of the run (or of the group), not after every file."""
+    parent = out.parent
+    if made is None or parent not in made:
+        parent.mkdir(parents=True, exist_ok=True)
+        if made is not None:
+            made.add(parent)
+    if deferred is not None:
+        deferred.owner = task.index
+    return atomic.WriteOptions(overwrite, task.fsync, sync_folder=False, deferred=deferred)
+
+
+def _whole(task: FileTask) -> bool:
+    """A glTF or USD file written in its own format, edited whole (unless bake mode was
+    not asked for and the file is converted)."""
+    from ...assets import EDITABLE_EXTENSIONS
+
+    ext = Path(task.input).suffix.lower()
+    return ext in EDITABLE_EXTENSIONS and Path(task.output).suffix.lower() == ext
+
+
+def _edit_whole(
+    task: FileTask,
+    out: Path,
+    overwrite: bool,
+    deferred: atomic.DeferredCommits | None,
+    made: set[Path] | None,
+    result: FileResult,
+) -> None:
+    """:func:`xformtree.assets.edit_asset` for one file: the transform above the roots
+    (root mode, the default) or baked, everything else in the file kept; its losses are
+    the file's warnings."""
+    from ...assets import edit_asset
+    from ...mesh.formats import read_mesh_file
+
+    t = task.transform
+    bounds = read_mesh_file(task.input).bounds if t.needs_bounds else None
+    m = t.matrix(bounds)
+    metrics: dict[str, object] = {}
+    if t.up_to is not None:
+        metrics["upAxis"] = t.up_to.upper()
+    if t.units_to is not None:
+        metrics["metersPerUnit"] = t.units_to
+    only = task.metrics and bool(metrics) and _only_metrics(t)
+    if task.metrics and not only:
+        result.warnings.append(
+            f"{task.input}: stage metrics alone cannot hold this transform (it moves, turns "
+            "or scales): authored as a matrix"
+        )
+    opts = _write_options(task, out, overwrite, deferred, made)
+    edited = edit_asset(
+        task.input,
+        out,
+        m,
+        mode="bake" if task.mode == "bake" else "root",
+        time=task.time,
+        flatten=task.flatten,
+        metrics=metrics or None,
+        metrics_only=only,
+        strict=task.strict,
+        write_options=opts,
+    )
+    result.status = "ok"
+    result.vertices, result.faces, result.meshes = edited.vertices, edited.faces, edited.meshes
+    result.matrix = m.tolist()
+    result.warnings += [f"{task.input}: {w}" for w in edited.warnings]
+    if edited.meshes == 0:
+        result.note = "the file has no mesh"
+
+
+def _only_metrics(t: BatchTransform) -> bool:
+    """Whether a batch transform is nothing but an up-axis and unit change."""
+    identity = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    return (
+        tuple(t.translate) == (0.0, 0.0, 0.0)
+        and tuple(map(tuple, t.rotation)) == identity
+        and tuple(t.scale) == (1.0, 1.0, 1.0)
+    )
 
 
 def process_files(
