@@ -161,3 +161,16 @@ def test_flags_reach_the_edit(tmp_path: Path, flag: str) -> None:
     doc, _ = load(tmp_path / "o" / "pins.glb")
     has_children = any("children" in n for n in doc["nodes"])
     assert has_children == (flag != "--flatten")
+
+
+def test_dry_run_lists_what_each_mode_would_lose(tmp_path: Path) -> None:
+    skin = ASSETS / "SimpleSkin.gltf"
+    out = tmp_path / "o"
+    r = xft("batch", str(skin), "-o", str(out), "--dry-run", "--mode", "bake", "--time", "1")
+    assert r.exit_code == 0, r.stderr
+    assert r.stdout.startswith("planned\t") and "posed at t=1 s" in r.stderr
+    r = xft("batch", str(skin), "-o", str(out), "--dry-run", "--mode", "bake")
+    assert r.exit_code == 1 and "give a time" in r.stderr
+    r = xft("batch", str(skin), "-o", str(out), "--dry-run")  # root mode loses nothing
+    assert r.exit_code == 0 and "warning" not in r.stderr
+    assert not out.exists()

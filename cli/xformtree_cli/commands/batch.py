@@ -258,6 +258,8 @@ def batch(
     if dry_run:
         results = lib.dry_run(plan)
         for r in results:
+            for w in r.warnings:  # what a glTF/USD file's mode would lose
+                warn(w)
             if r.status == "failed":
                 error(r.error or r.input)
             else:

@@ -251,14 +251,15 @@ def _check_report(
 
 def dry_run(plan: BatchPlan) -> list[FileResult]:
     """What a run would do, touching nothing: planned or skipped (a complete existing
-    output)."""
-    results = [
-        FileResult(
-            t.index,
-            t.input,
-            t.output,
-            "skipped" if t.skip_existing and outputs.output_complete(t.output) else "planned",
-        )
-        for t in plan.tasks
-    ]
+    output). A glTF or USD file edited whole also gets what its mode would lose (its
+    ``warnings``), or fails with the reason its mode would refuse it."""
+    from .work import plan_whole
+
+    results = []
+    for t in plan.tasks:
+        done = t.skip_existing and outputs.output_complete(t.output)
+        r = FileResult(t.index, t.input, t.output, "skipped" if done else "planned")
+        if not done:
+            plan_whole(t, r)
+        results.append(r)
     return sorted([*plan.planned(), *results], key=lambda r: r.index)

@@ -14,7 +14,7 @@ from .plan import not_regular
 from .tasks import FileResult, FileTask
 from .transform import BatchTransform
 
-__all__ = ["GROUP_FILES", "GROUP_SECONDS", "process_file", "process_files"]
+__all__ = ["GROUP_FILES", "GROUP_SECONDS", "plan_whole", "process_file", "process_files"]
 
 #: A group is committed (one flush, then the renames) after this many files or seconds.
 GROUP_FILES = 32
@@ -173,6 +173,68 @@ def _edit_whole(
     t = task.transform
     bounds = read_mesh_file(task.input).bounds if t.needs_bounds else None
     m = t.matrix(bounds)
+    metrics, only = _metrics(task, result)
+    opts = _write_options(task, out, overwrite, deferred, made)
+    edited = edit_asset(
+        task.input,
+        out,
+        m,
+        mode="bake" if task.mode == "bake" else "root",
+        time=task.time,
+        flatten=task.flatten,
+        metrics=metrics,
+        metrics_only=only,
+        strict=task.strict,
+        write_options=opts,
+    )
+    result.status = "ok"
+    result.vertices, result.faces, result.meshes = edited.vertices, edited.faces, edited.meshes
+    result.matrix = m.tolist()
+    result.warnings += [f"{task.input}: {w}" for w in edited.warnings]
+    if edited.meshes == 0:
+        result.note = "the file has no mesh"
+
+
+def plan_whole(task: FileTask, result: FileResult) -> None:
+    """For a dry run: what editing ``task``'s file whole would lose (``result.warnings``)
+    or why it would fail (``result`` failed); other files are left as they are."""
+    if not _whole(task) and task.mode != "root":
+        return
+    from ...assets import plan_losses
+
+    try:
+        if not _whole(task):
+            raise XformtreeError(
+                "root mode keeps a glTF or USD file's hierarchy in the same format: "
+                "this file can only be baked",
+                file=task.input,
+            )
+        metrics, only = _metrics(task, result)
+        t = task.transform
+        if t.needs_bounds:
+            from ...mesh.formats import read_mesh_file
+
+            m = t.matrix(read_mesh_file(task.input).bounds)
+        else:
+            m = t.matrix(None)
+        planned = plan_losses(
+            task.input,
+            m,
+            mode="bake" if task.mode == "bake" else "root",
+            time=task.time,
+            flatten=task.flatten,
+            metrics=metrics,
+            metrics_only=only,
+        )
+        result.warnings += [f"{task.input}: {w}" for w in planned.warnings]
+        result.matrix = m.tolist()
+    except Exception as e:  # the reason the run would fail this file
+        result.status, result.error = "failed", message(e, task.input)
+
+
+def _metrics(task: FileTask, result: FileResult) -> tuple[dict[str, object] | None, bool]:
+    """The output stage's metrics, and whether they alone stand for the transform."""
+    t = task.transform
     metrics: dict[str, object] = {}
     if t.up_to is not None:
         metrics["upAxis"] = t.up_to.upper()
@@ -184,25 +246,7 @@ def _edit_whole(
             f"{task.input}: stage metrics alone cannot hold this transform (it moves, turns "
             "or scales): authored as a matrix"
         )
-    opts = _write_options(task, out, overwrite, deferred, made)
-    edited = edit_asset(
-        task.input,
-        out,
-        m,
-        mode="bake" if task.mode == "bake" else "root",
-        time=task.time,
-        flatten=task.flatten,
-        metrics=metrics or None,
-        metrics_only=only,
-        strict=task.strict,
-        write_options=opts,
-    )
-    result.status = "ok"
-    result.vertices, result.faces, result.meshes = edited.vertices, edited.faces, edited.meshes
-    result.matrix = m.tolist()
-    result.warnings += [f"{task.input}: {w}" for w in edited.warnings]
-    if edited.meshes == 0:
-        result.note = "the file has no mesh"
+    return metrics or None, only
 
 
 def _only_metrics(t: BatchTransform) -> bool:
