@@ -72,12 +72,18 @@ def batch_job(
     report_path: str | None = None,
     on_plan: Callable[[BatchPlan], None] | None = None,
     on_result: Callable[[FileResult, int, int], None] | None = None,
+    mode: str | None = None,
+    flatten: bool = False,
+    metrics: bool = False,
+    strict: bool = False,
+    time: float | None = None,
 ) -> BatchOutcome:
     """Plan the run, then run it (``dry``: only say what would be written), then write
     the JSON report to ``report_path`` (checked with the plan, written atomically).
     ``on_plan(plan)`` is called once before any file is processed (not for a dry run:
     its ``failed`` and ``skipped`` entries are then known); ``on_result(result, done, total)``
-    as each file finishes."""
+    as each file finishes. ``mode``, ``flatten``, ``metrics``, ``strict``, ``time``: how
+    glTF and USD files are edited whole (see :func:`plan_batch`)."""
     plan = plan_batch(
         inputs,
         outdir,
@@ -87,6 +93,11 @@ def batch_job(
         skip_existing=skip_existing,
         fsync=fsync,
         report=report_path,
+        mode=mode,
+        flatten=flatten,
+        metrics=metrics,
+        strict=strict,
+        time=time,
     )
     if dry:
         results = dry_run(plan)
