@@ -229,4 +229,19 @@ def test_apply_and_real_glb_commands(tmp_path: Path) -> None:
     ok("world", PINS, "/world/dowel*", "--decompose")
     shutil.copy(PINS, tmp_path / "pins.glb")
     r = xft("apply", tmp_path / "pins.glb", "-o", tmp_path / "out", "--merge", "--to", "glb")
-    assert "Traceback" not in r.stderr
+    assert r.returncode == 0, r.stderr
+    import trimesh
+
+    scene = __import__("xformtree").load(PINS)
+    expected = []  # every mesh vertex by its frame's world matrix, composed here
+    doc, _ = read_json(PINS)
+    hand = hand_worlds(doc)
+    for f, n in zip(scene.frames, scene.nodes.tolist(), strict=True):
+        if f.mesh_source is not None:
+            for m in f.mesh_source.load():
+                v = np.c_[m.vertices, np.ones(len(m.vertices))] @ hand[n].T
+                expected.append(v[:, :3])
+    got = trimesh.load(tmp_path / "out" / "pins.glb", force="scene").dump(concatenate=True)
+    want = np.concatenate(expected)
+    assert len(got.vertices) == len(want)
+    np.testing.assert_allclose(np.sort(got.vertices, axis=0), np.sort(want, axis=0), atol=1e-3)

@@ -17,7 +17,7 @@ import pytest
 
 import xformtree
 from xformtree.errors import XformtreeError
-from xformtree.io.yaml import read as yamlscene
+from xformtree.io.yaml import evaluate as yamleval
 from xformtree.io.yaml.parser import load_yaml
 from xformtree.io.yaml.read import load_yaml_scene, scene_from_yaml
 from xformtree.transform.ops import Op, ops_matrix, trs_ops
@@ -98,7 +98,7 @@ def test_spec_example_tree(spec_scene):
     assert [f.instance_of for f in spec_scene] == [None, "wheel", None, None]
     assert spec_scene.up_axis == "Y" and spec_scene.meters_per_unit == 1.0
     assert spec_scene.source == str(DATA / "spec_example.yaml")
-    meshes = [f.mesh for f in spec_scene]
+    meshes = [f.mesh and f.mesh.file for f in spec_scene]
     assert meshes == [str(DATA / "meshes/body.obj"), str(DATA / "meshes/wheel.obj"), None, None]
 
 
@@ -188,7 +188,7 @@ def test_four_instanced_wheels_at_their_four_places():
         close(scene.world_of(f"/car/{name}/hub"), affine(rot, hub), tol=1e-14)
         frame = scene.frames[scene.index(f"/car/{name}")]
         assert frame.instance_of == "wheel"
-        assert frame.mesh == str(DATA / "meshes/body.obj")
+        assert frame.mesh.file == str(DATA / "meshes/body.obj")
         assert scene.frames[scene.index(f"/car/{name}/hub")].instance_of is None
     assert scene.findings == []
     # one prototype, four subtrees: the hub's source is the prototype's entry each time
@@ -229,7 +229,7 @@ def test_prototypes_within_prototypes():
     ]
     close(scene.world(), np.stack(expected), tol=1e-15)
     bolt_mesh = str(DATA / "meshes/bolt.obj")
-    assert [f.mesh for f in scene][3:5] == [bolt_mesh, bolt_mesh]
+    assert [f.mesh.file for f in scene.frames[3:5]] == [bolt_mesh, bolt_mesh]
     # meshes/bolt.obj is missing: one finding, at the prototype's mesh, first use named
     [f] = scene.findings
     assert (f.code, f.frame, f.line, f.col) == ("missing-mesh", "/car/wl/hub/bolt_a", 4, 11)
@@ -384,7 +384,7 @@ def test_trs_frames_ops_describe_their_matrix():
 @pytest.mark.parametrize("s", [None, (2.0, 1.0, 3.0)])
 @pytest.mark.parametrize("p", [None, (0.5, 0.0, -1.0)])
 def test_fast_trs_ops_match_ops_trs_ops(t, rot, s, p):
-    assert yamlscene._trs_ops(t, rot, s, p) == trs_ops(t, rot, s, p)
+    assert yamleval._trs_ops(t, rot, s, p) == trs_ops(t, rot, s, p)
 
 
 def test_every_op_kind_by_hand(tmp_path):
@@ -461,7 +461,7 @@ def test_leaf_ops_expansion_equals_nested_about_products():
 
     for _ in range(200):
         ops = nest(3)
-        flat = yamlscene._leaf_ops(ops)
+        flat = yamleval._leaf_ops(ops)
         assert all(op.kind != "about" for op in flat)
         close(ops_matrix(flat), ops_matrix(ops), tol=1e-11)
 
@@ -509,7 +509,7 @@ def test_document_defaults_and_settings(tmp_path):
 def test_scene_from_yaml_resolves_meshes_against_base_dir(tmp_path):
     doc = load_yaml("frames: [{name: a, mesh: m/a.obj}, {name: b, mesh: /abs/b.obj}]\n", "x.yaml")
     scene = scene_from_yaml(doc, tmp_path)
-    assert [f.mesh for f in scene] == [str(tmp_path / "m" / "a.obj"), "/abs/b.obj"]
+    assert [f.mesh.file for f in scene] == [str(tmp_path / "m" / "a.obj"), "/abs/b.obj"]
     assert [f.code for f in scene.findings] == ["missing-mesh", "missing-mesh"]
     assert scene.source == "x.yaml"
 
@@ -590,6 +590,9 @@ out = {
     "children": [scene.children(n - 2), scene.children(n - 1), scene.children(0)],
     "path_len": len(scene.frames[-1].path),
     "path_ok": scene.frames[-1].path == deepest and scene.path(3) == "/n0/n1/n2/n3",
+    "findings": len(scene.findings),
+    "finding_last": [f.frame for f in scene.findings[-1:]],
+    "finding_first_len": [len(f.frame) for f in scene.findings[:1]],
     "total_s": time.perf_counter() - t0,
     "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
 }
@@ -597,20 +600,24 @@ print(json.dumps(out))
 """
 
 
-def test_flat_chain_100000_levels_loads_as_a_scene(tmp_path):
+@pytest.mark.parametrize("meshes", [False, True], ids=["plain", "missing-meshes"])
+def test_flat_chain_100000_levels_loads_as_a_scene(tmp_path, meshes):
     # Every frame's parent is the previous one, written last-first (all forward references).
     # The paths of a 100,000-level chain would total ~3.5·10^10 characters if every frame
     # held its own: the child process runs under a 4 GB address-space limit, so a reader that
-    # builds them fails here instead of swapping the machine.
+    # builds them fails here instead of swapping the machine. With a missing mesh on every
+    # frame, every level has a finding naming its frame: those paths too must not be built
+    # at load time.
     import json
     import subprocess
     import sys
 
     n = 100_000
+    mesh = ", mesh: m.obj" if meshes else ""
     lines = ["frames:"]
-    lines += [f"  - {{name: n{k}, parent: n{k - 1}, translate: [0, 0, 1]}}" for k in
+    lines += [f"  - {{name: n{k}, parent: n{k - 1}, translate: [0, 0, 1]{mesh}}}" for k in
               range(n - 1, 0, -1)]  # fmt: skip
-    lines.append("  - {name: n0, translate: [0, 0, 1]}")
+    lines.append(f"  - {{name: n0, translate: [0, 0, 1]{mesh}}}")
     file = write(tmp_path, "\n".join(lines) + "\n")
     run = subprocess.run(
         [sys.executable, "-c", _CHAIN_CHILD, str(n), str(file)],
@@ -632,10 +639,15 @@ def test_flat_chain_100000_levels_loads_as_a_scene(tmp_path):
     assert got["children"] == [[n - 1], [], [1]]
     assert got["path_ok"]
     assert got["path_len"] == sum(len(f"/n{k}") for k in range(n))  # ~690 KB
+    # findings in file order: the first is on the deepest frame, the last on n0
+    assert got["findings"] == (n if meshes else 0)
+    if meshes:
+        assert got["finding_last"] == ["/n0"]
+        assert got["finding_first_len"] == [got["path_len"]]
     # measured on the 2-core test machine: load ~2.2 s, ~300 MB peak (the parsed YAML
     # included); generous bounds, still far below the O(depth²) paths
-    assert got["total_s"] < 20, got
-    assert got["maxrss_mb"] < 1500, got
+    assert got["total_s"] < 30, got
+    assert got["maxrss_mb"] < 1000, got
 
 
 def test_flat_chain_loads_as_a_scene(tmp_path):

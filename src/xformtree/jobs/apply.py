@@ -10,10 +10,10 @@ USD stages at USD's default time). Baking is :func:`xformtree.mesh.bake.bake`: v
 normals by the inverse transpose of its linear part (renormalized), the winding of every
 face reversed when det < 0, so outward normals stay outward under a mirror.
 
-Where the meshes come from: a YAML frame's ``mesh`` file (read with
-:func:`xformtree.mesh.formats.read_mesh_file`, in the file's root space, once per file however
-many frames use it), or a USD stage's UsdGeom.Mesh prim (its frame's ``mesh`` is
-``usd:<prim path>``; points at ``time`` when they are time-sampled).
+Where the meshes come from: each frame's mesh source (``Frame.mesh``, see
+:mod:`xformtree.scene.sources`), in the frame's local space at ``time``, each source read
+once however many frames use it: a YAML frame's mesh file, a USD stage's UsdGeom.Mesh prim,
+or whatever another reader provides.
 
 Output layouts
 - folder (default): OUT is a folder; one file per frame with a mesh, at
@@ -29,9 +29,9 @@ Output layouts
   composes the same matrices (``UsdGeom.XformCache`` gives W, or W_F⁻¹·W).
 - Mesh names: the frame path (a file with several meshes adds each one's own name below
   it). In merged and hierarchy USD files a gprim is kept a leaf, as USD recommends (and as
-  ``convert`` writes): a YAML frame with one mesh and no children *is* the Mesh prim,
+  ``convert`` writes): a frame with one mesh and no children *is* the Mesh prim,
   otherwise its meshes are child prims (``mesh``, or their own names, made unique among the
-  frame's children); a USD scene's Mesh prims keep their own paths.
+  frame's children), so a USD scene's Mesh prims keep their own paths.
 
 Rules (SPEC.md, "Errors"): apply needs geometry, so a missing mesh file, or a scene without
 any mesh, is an XformtreeError; OUT and the files beside it (a ``.gltf``'s ``.bin``, an
@@ -43,7 +43,6 @@ refused before anything is written unless ``overwrite`` (or kept with ``skip_exi
 from __future__ import annotations
 
 import os
-import re
 import warnings
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
@@ -55,8 +54,23 @@ from numpy.typing import NDArray
 
 from ..errors import XformtreeError, XformtreeWarning
 from ..io import atomic, outputs
-from ..scene.model import Frame, Scene, refuse_missing_meshes
-from ..transform import affine
+from ..scene.model import Scene, refuse_missing_meshes
+from .apply_layout import (
+    SIDE_FILES,
+    USD_FORMATS,
+    WRITABLE_FORMATS,
+    _single_path,
+    check_output_args,
+)
+from .apply_meshes import (
+    _bake,
+    _bake_matrices,
+    _check_bakeable,
+    _folder_names,
+    _leaf_names,
+    _Meshes,
+    _to_frame,
+)
 
 if TYPE_CHECKING:
     from ..mesh.formats import Mesh
@@ -71,14 +85,6 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
-
-#: Formats ``apply`` writes (``--to`` and OUT's extension).
-WRITABLE_FORMATS = ("glb", "gltf", "obj", "ply", "stl", "off", "usda", "usdc", "usd")
-#: The USD ones (``keep_hierarchy`` writes only these).
-USD_FORMATS = ("usda", "usdc", "usd")
-#: Side files a format writes beside its main file (main file's stem + this suffix).
-_SIDE_FILES = {"gltf": (".bin",), "obj": (".mtl",)}
-_NAME_BAD = re.compile(r"[^A-Za-z0-9_]")
 
 
 @dataclass
@@ -118,257 +124,6 @@ class ApplyReport:
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
-
-
-# --------------------------------------------------------------------------------------------
-# output layout (pure string checks first: the CLI turns their errors into usage errors)
-
-
-def _ext_of(out: str) -> str | None:
-    """OUT's extension when it names a file (no trailing separator), lowercase, no dot."""
-    if out.endswith(("/", os.sep)):
-        return None
-    suffix = Path(out).suffix.lower().lstrip(".")
-    return suffix or None
-
-
-def check_output_args(
-    out: str | os.PathLike[str], *, merge: bool, to: str | None, keep_hierarchy: bool
-) -> tuple[bool, str | None]:
-    """Validate OUT against the flags, from the strings alone; returns (OUT is one file,
-    the single file's format or None for the folder layout's per-mesh formats).
-
-    XformtreeError for: an unknown ``to``; OUT named like a mesh file without ``merge`` or
-    ``keep_hierarchy``; ``to`` disagreeing with OUT's extension; one file with no format
-    (neither ``to`` nor an extension); ``keep_hierarchy`` with a format that is not USD.
-    """
-    out_s = os.fspath(out)
-    if to is not None:
-        to = to.lower().lstrip(".")
-        if to not in WRITABLE_FORMATS:
-            raise XformtreeError(
-                f"unknown output format {to!r}: expected one of {', '.join(WRITABLE_FORMATS)}"
-            )
-    ext = _ext_of(out_s)
-    single = merge or keep_hierarchy
-    if not single:
-        if ext in WRITABLE_FORMATS:
-            raise XformtreeError(
-                f"OUT {out_s!r} is named like a .{ext} file, but without --merge apply writes "
-                "a folder of files (one per mesh): add --merge to write one file, or give a "
-                "folder",
-                file=out_s,
-            )
-        return False, to
-    fmt = to
-    if ext in WRITABLE_FORMATS:
-        if to is not None and to != ext:
-            raise XformtreeError(
-                f"--to {to} disagrees with OUT's extension .{ext}: give one of them",
-                file=out_s,
-            )
-        fmt = ext
-    elif ext in ("usdz", "yaml", "yml"):  # scene or mesh files apply cannot write
-        raise XformtreeError(
-            f"cannot write .{ext}: expected one of {', '.join('.' + e for e in WRITABLE_FORMATS)}",
-            file=out_s,
-        )
-    if fmt is None:
-        raise XformtreeError(
-            "one output file needs a format: give --to, or an OUT file name with one of "
-            f"the extensions {', '.join('.' + e for e in WRITABLE_FORMATS)}",
-            file=out_s,
-        )
-    if keep_hierarchy and fmt not in USD_FORMATS:
-        raise XformtreeError(
-            f"--keep-hierarchy writes a USD file (the frames as prims with xformOps): "
-            f"expected {', '.join('.' + e for e in USD_FORMATS)}, got {fmt}",
-            file=out_s,
-        )
-    return True, fmt
-
-
-def _single_path(out: str, fmt: str, scene_source: str | None) -> Path:
-    """The one output file: OUT itself when it carries the format's extension (and is not
-    a folder), else ``OUT/<scene stem>.<fmt>``."""
-    p = Path(out)
-    if _ext_of(out) == fmt and not p.is_dir():
-        return p
-    stem = Path(scene_source).stem if scene_source else "scene"
-    return p / f"{stem or 'scene'}.{fmt}"
-
-
-# --------------------------------------------------------------------------------------------
-# inputs
-
-
-def _frame_error(scene: Scene, frame: Frame, message: str) -> XformtreeError:
-    """An error located at the frame: its YAML entry, or its prim in the USD file."""
-    if frame.source is not None:
-        file, line, col = frame.source
-        return XformtreeError(f"frame {frame.path}: {message}", file=file, line=line, col=col)
-    return XformtreeError(message, file=scene.source, prim=frame.path)
-
-
-class _MeshSource:
-    """Reads each frame's meshes (in the frame's local space), each mesh file once."""
-
-    def __init__(self, scene: Scene, time: float | None) -> None:
-        self.scene = scene
-        self.time = time
-        self.files: dict[str, list[Mesh]] = {}
-        self.stage = getattr(scene, "stage", None)
-        self.prefix: str | None = None
-        if self.stage is not None:
-            from ..io.usd.read import MESH_PREFIX
-
-            self.prefix = MESH_PREFIX
-
-    def is_prim(self, frame: Frame) -> bool:
-        return self.prefix is not None and (frame.mesh or "").startswith(self.prefix)
-
-    def native_format(self, frame: Frame) -> str:
-        """The format a mesh is written in without ``to``."""
-        src = self.scene.source if self.is_prim(frame) else frame.mesh
-        ext = Path(src or "").suffix.lower().lstrip(".")
-        return ext if ext in WRITABLE_FORMATS else "usdc"
-
-    def meshes(self, frame: Frame) -> list[Mesh]:
-        assert frame.mesh is not None
-        if self.is_prim(frame):
-            return self._prim_meshes(frame)
-        got = self.files.get(frame.mesh)
-        if got is None:
-            from ..mesh.formats import read_mesh_file
-
-            if not os.path.exists(frame.mesh):
-                raise _frame_error(
-                    self.scene, frame, f"mesh file not found: {frame.mesh} (apply needs it)"
-                )
-            got = self.files[frame.mesh] = read_mesh_file(frame.mesh).meshes
-        return got
-
-    def _prim_meshes(self, frame: Frame) -> list[Mesh]:
-        from pxr import UsdGeom
-
-        from ..mesh.formats import usd_mesh_from_prim
-
-        prim_path = (frame.mesh or "")[len(self.prefix or "") :]
-        prim = self.stage.GetPrimAtPath(prim_path)
-        source = Path(self.scene.source or "")
-        geom = UsdGeom.Mesh(prim)
-        mesh = usd_mesh_from_prim(geom, source)
-        if mesh is None:
-            warnings.warn(
-                f"{source}: {prim_path}: the mesh has no points: nothing to write",
-                XformtreeWarning,
-                stacklevel=2,
-            )
-            return []
-        if self.time is not None:
-            attr = geom.GetPointsAttr()
-            if attr.GetNumTimeSamples() > 0:
-                points = np.asarray(attr.Get(float(self.time)), dtype=np.float64).reshape(-1, 3)
-                if points.shape[0] != mesh.n_vertices:
-                    raise XformtreeError(
-                        f"the mesh has {points.shape[0]} points at time {self.time:g} but "
-                        f"{mesh.n_vertices} in its topology (changing topology is not "
-                        "supported)",
-                        file=str(source),
-                        prim=prim_path,
-                    )
-                mesh = mesh.replace(vertices=points)
-        return [mesh]
-
-
-# --------------------------------------------------------------------------------------------
-# mesh names
-
-
-def _leaf_name(name: str) -> str:
-    leaf = name.strip("/").rsplit("/", 1)[-1]
-    out = _NAME_BAD.sub("_", leaf) or "mesh"
-    return f"_{out}" if out[0].isdigit() else out
-
-
-def _free(base: str, taken: set[str]) -> str:
-    name, k = base, 0
-    while name in taken:
-        k += 1
-        name = f"{base}_{k}"
-    taken.add(name)
-    return name
-
-
-def _folder_names(path: str, meshes: Sequence[Mesh]) -> list[str]:
-    """Names of a frame's meshes in its own file: its path; several meshes below it."""
-    if len(meshes) == 1:
-        return [path]
-    taken: set[str] = set()
-    return [f"{path}/{_free(_leaf_name(m.name), taken)}" for m in meshes]
-
-
-def _leaf_names(scene: Scene, index: int, meshes: Sequence[Mesh], is_prim: bool) -> list[str]:
-    """Prim paths of a frame's meshes in a merged or hierarchy USD file (gprims as leaves:
-    see the module docstring)."""
-    path = scene.frames[index].path
-    kids = scene.children(index)
-    if is_prim or (len(meshes) == 1 and not kids):
-        return [path] * len(meshes)
-    taken = {scene.frames[k].name for k in kids}
-    if len(meshes) == 1:
-        return [f"{path}/{_free('mesh', taken)}"]
-    return [f"{path}/{_free(_leaf_name(m.name), taken)}" for m in meshes]
-
-
-# --------------------------------------------------------------------------------------------
-# matrices
-
-
-def _bake_matrices(scene: Scene, time: float | None, frame: str | None) -> Array:
-    """The matrix every frame's meshes are baked with (N, 4, 4): W, or W_F⁻¹·W."""
-    world = scene.world(time)
-    if frame is None:
-        return world
-    return _to_frame(scene, world, frame) @ world
-
-
-def _to_frame(scene: Scene, world: Array, frame: str) -> Array:
-    """W_F⁻¹ (4, 4); XformtreeError if frame F is unknown or its world matrix singular."""
-    f = scene.index(frame)
-    try:
-        return affine.invert(world[f])
-    except XformtreeError:
-        raise XformtreeError(
-            f"frame {scene.frames[f].path}: its world matrix is singular, so the meshes "
-            "cannot be expressed in it",
-            file=scene.source,
-        ) from None
-
-
-def _check_bakeable(scene: Scene, indices: Sequence[int], mats: Array) -> None:
-    """Before anything is written: every matrix a mesh is baked with must be invertible
-    (normals and winding need the inverse); XformtreeError located at the first that is not."""
-    idx = np.asarray(indices, dtype=np.int64)
-    bad = np.flatnonzero(affine.singular(mats[idx, :3, :3]))
-    if bad.size:
-        frame = scene.frames[int(idx[bad[0]])]
-        more = f" (and {bad.size - 1} more)" if bad.size > 1 else ""
-        raise _frame_error(
-            scene,
-            frame,
-            f"the matrix its meshes are baked with is singular (a zero scale?){more}: "
-            "normals and winding need its inverse",
-        )
-
-
-def _bake(scene: Scene, frame: Frame, meshes: Sequence[Mesh], matrix: Array) -> list[Mesh]:
-    from ..mesh.bake import bake
-
-    try:
-        return [bake(m, matrix) for m in meshes]
-    except XformtreeError as e:
-        raise _frame_error(scene, frame, e.message) from None
 
 
 # --------------------------------------------------------------------------------------------
@@ -419,7 +174,7 @@ def apply_scene(
             "the scene has no mesh: apply bakes meshes, so it needs geometry",
             file=scene.source,
         )
-    source = _MeshSource(scene, time)
+    source = _Meshes(scene, time)
     out_s = os.fspath(out)
     if single:
         assert fmt is not None
@@ -433,7 +188,7 @@ def apply_scene(
         for i in with_mesh:
             f_fmt = fmt or source.native_format(frames[i])
             plan.append((folder / f"{frames[i].path.lstrip('/')}.{f_fmt}", f_fmt))
-    side = [p.with_suffix(s) for p, f in plan for s in _SIDE_FILES.get(f, ())]
+    side = [p.with_suffix(s) for p, f in plan for s in SIDE_FILES.get(f, ())]
     outputs.refuse_reads([p for p, _ in plan] + side, outputs.ReadFiles(outputs.scene_files(scene)))
     if not single:
         outputs.refuse_linked_folders(out_s, [p for p, _ in plan])
@@ -501,7 +256,7 @@ def _asset(scene: Scene, meshes: list[Mesh]) -> Any:
 
 def _write_folder(
     scene: Scene,
-    source: _MeshSource,
+    source: _Meshes,
     with_mesh: Sequence[int],
     mats: Array,
     plan: Sequence[tuple[Path, str]],
@@ -537,7 +292,7 @@ def _write_folder(
 
 def _write_merged(
     scene: Scene,
-    source: _MeshSource,
+    source: _Meshes,
     with_mesh: Sequence[int],
     mats: Array,
     target: Path,
@@ -555,9 +310,7 @@ def _write_merged(
         if not meshes:
             continue
         baked = _bake(scene, f, meshes, mats[i])
-        names = (
-            _leaf_names(scene, i, baked, source.is_prim(f)) if usd else _folder_names(f.path, baked)
-        )
+        names = _leaf_names(scene, i, baked) if usd else _folder_names(f.path, baked)
         everything += [m.replace(name=n) for m, n in zip(baked, names, strict=True)]
     if not everything:
         raise XformtreeError(
@@ -589,7 +342,7 @@ def _hierarchy_locals(
 
 def _write_hierarchy(
     scene: Scene,
-    source: _MeshSource,
+    source: _Meshes,
     with_mesh: Sequence[int],
     target: Path,
     fmt: str,
@@ -601,7 +354,7 @@ def _write_hierarchy(
     frames' prims and xformOps authored on that layer, then the atomic rename."""
     from pxr import Sdf, Tf, Vt
 
-    from ..io.usd.write import gf_matrix  # the USD adapter's one transpose
+    from ..io.usd.layout import to_gf
     from ..mesh.formats import write_mesh_file
 
     local, reset = _hierarchy_locals(scene, time, frame)
@@ -609,7 +362,7 @@ def _write_hierarchy(
     meshes: list[Mesh] = []
     for i in with_mesh:
         got = source.meshes(frames[i])
-        names = _leaf_names(scene, i, got, source.is_prim(frames[i]))
+        names = _leaf_names(scene, i, got)
         meshes += [m.replace(name=n) for m, n in zip(got, names, strict=True)]
     if not meshes:
         raise XformtreeError(
@@ -630,12 +383,12 @@ def _write_hierarchy(
                     order = ["!resetXformStack!"] if reset[i] else []
                     if not np.array_equal(local[i], eye):
                         order.append("xformOp:transform")
-                    # a USD pass-through prim (Scope…) stays one unless it needs ops now
-                    kind = "Scope" if not (order or getattr(f, "xformable", True)) else "Xform"
+                    # a pass-through frame (a USD Scope) stays one unless it needs ops now
+                    kind = "Scope" if not (order or f.xformable) else "Xform"
                     spec = _frame_spec(layer, f.path, kind)
                     if "xformOp:transform" in order:
                         attr = Sdf.AttributeSpec(spec, "xformOp:transform", matrix_t)
-                        attr.default = gf_matrix(local[i])
+                        attr.default = to_gf(local[i])
                     if order:
                         attr = Sdf.AttributeSpec(
                             spec, "xformOpOrder", tokens_t, Sdf.VariabilityUniform

@@ -19,8 +19,6 @@ kept with ``skip_existing``); a missing mesh file is an error for convert.
 from __future__ import annotations
 
 import os
-import shutil
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,9 +27,9 @@ from typing import Any
 from ..errors import XformtreeError
 from ..io import atomic, outputs
 from ..io.gltf.write import GLTF_EXTENSIONS
-from ..io.usd.write import USD_EXTENSIONS, PrototypeInfo
+from ..io.usd.write import USD_EXTENSIONS
 from ..io.yaml.write import YAML_EXTENSIONS
-from ..scene.model import Scene, refuse_missing_meshes
+from ..scene.model import PrototypeInfo, Scene, refuse_missing_meshes
 
 __all__ = ["OUTPUT_EXTENSIONS", "ConvertResult", "convert", "output_kind"]
 
@@ -47,7 +45,7 @@ class ConvertResult:
     source: str
     output: str
     status: str
-    kind: str  # "usd", "yaml" or "gltf"
+    kind: str  # "usd" or "yaml"
     frames: int = 0
     prims: int = 0
     meshes: int = 0
@@ -141,13 +139,13 @@ def convert(
     from .. import load
 
     ext = src.suffix.lower()
-    if kind == "usd" and ext in USD_EXTENSIONS + (".usdz",):
+    scene = load(src)
+    if kind == "usd" and scene.format == "usd":
         raise XformtreeError(
             "SCENE is already USD: to change between .usda and .usdc use usdcat (it keeps "
-            "every opinion); convert writes USD from YAML, and YAML from USD",
+            "every opinion); convert writes USD from other scene formats, and YAML from USD",
             file=str(src),
         )
-    scene = load(src)
     outputs.refuse_reads([out], outputs.ReadFiles(outputs.scene_files(scene)))
     refuse_missing_meshes(scene, "convert writes every mesh")
     result.warnings.extend(_finding_warnings(scene))
@@ -157,13 +155,15 @@ def convert(
     atomic.check_writable_folder(out.parent if str(out.parent) else Path("."))
     opts = atomic.WriteOptions(overwrite=overwrite, fsync=fsync)
     comment = f"Converted by xformtree from {src.name}"
-    prepare = getattr(scene, "prepare_conversion", None)  # glTF: tracks and mesh files
-    scratch = None
-    if prepare is not None and kind != "gltf":  # USD embeds the meshes: files only for now
-        scratch = Path(tempfile.mkdtemp(prefix=".xft-", dir=out.parent)) if kind == "usd" else None
-        folder = scratch or out.parent / f"{out.stem}_meshes"
-        fmt, tcps = ("usdc", 1.0) if kind == "yaml" else ("glb", 24.0)  # USD's default
-        result.warnings.extend(prepare(folder, time, fmt, tcps))
+    if kind == "usd" and hasattr(scene, "keyframe_time_scale"):
+        scene.keyframe_time_scale = 24.0  # seconds -> time codes at USD's default 24 per second
+    if kind == "usd":  # the USD writer reads tracks and ops: a reader's own animation as them
+        for f in scene.frames:
+            if f.track is None and f.animated:
+                if time is None:
+                    f.track = f.keyframes()
+                else:
+                    f.ops = f.ops_at(time)
     if kind == "gltf":
         from ..io.gltf.write import write_gltf
 
@@ -172,11 +172,7 @@ def convert(
     elif kind == "usd":
         from ..io.usd.write import write_usd
 
-        try:
-            s = write_usd(scene, out, time=time, prototypes=protos, opts=opts, comment=comment)
-        finally:
-            if scratch is not None:
-                shutil.rmtree(scratch, ignore_errors=True)
+        s = write_usd(scene, out, time=time, prototypes=protos, opts=opts, comment=comment)
         result.prims, result.instances = s.prims, s.instances
         result.animated_frames = s.animated_frames
     else:

@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import XformtreeError
 from ..transform.affine import check_affine, normal_matrix, singular
-from .formats import Mesh
+from .model import Mesh
 
 if TYPE_CHECKING:
     from collections.abc import Sequence

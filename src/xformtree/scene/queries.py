@@ -264,7 +264,8 @@ def _steps(ops: Sequence[Op]) -> list[OpStep]:
 
 def _track_ops(frame: Any, time: float | None) -> tuple[list[Op], str]:
     """TRS ops of a keyed frame at ``time`` (channels interpolated as SPEC.md says:
-    translate, scale, pivot linearly, rotation by SLERP, times clamped), and a note."""
+    translate, scale, pivot linearly, rotation by SLERP or squad, times clamped), and a
+    note."""
     from ..rotation.slerp import slerp
     from ..transform.ops import Op, trs_ops
 
@@ -283,36 +284,20 @@ def _track_ops(frame: Any, time: float | None) -> tuple[list[Op], str]:
 
     rotation_op = None
     if track.rotation is not None:
-        q = slerp(track.rotation[k], track.rotation[k1], u)
+        if track.interpolation == "squad":
+            from ..rotation.squad import SquadKeys
+
+            q = SquadKeys(times, track.rotation).sample([t])[0]
+        else:
+            q = slerp(track.rotation[k], track.rotation[k1], u)
         rotation_op = Op("orient", tuple(np.asarray(q).tolist()))
     ops = trs_ops(lerp(track.translate), rotation_op, lerp(track.scale), lerp(track.pivot))
-    note = f"keyframed: sampled at t = {t:g}"
+    note = f"keyframed ({track.interpolation}): sampled at t = {t:g}"
     if time is None:
         note += " (its first key; --time picks another)"
     elif t != float(time):
         note += f" (--time {time:g} clamped to the keys' range)"
     return list(ops), note
-
-
-def _usd_ops(frame: Any, time: float | None) -> tuple[list[Op], list[str]]:
-    """A USD prim's xformOpOrder entries with their values at ``time`` (None: USD's
-    default time code), and notes on what USD does with them."""
-    ops = list(frame.ops_at(time))
-    kind = f"USD prim {frame.prim_type or '(typeless)'}"
-    if not frame.xformable:
-        return ops, [f"{kind}: not xformable, it passes its parent's transform through"]
-    notes = [
-        f"{kind}: its ops are its xformOpOrder, "
-        + ("at the default time code" if time is None else f"at time {time:g}")
-    ]
-    if frame.resets_xform_stack:
-        notes.append("!resetXformStack!: the parent's transform is not inherited (world = local)")
-    if any(getattr(op, "status", "") == "no-value" for op in ops):
-        notes.append(
-            "an op with only time samples contributes nothing at the default time (as USD "
-            "computes it); --time T evaluates it"
-        )
-    return ops, notes
 
 
 def explain_chain(scene: Scene, path: str, time: float | None = None) -> ChainExplanation:
@@ -333,16 +318,12 @@ def explain_chain(scene: Scene, path: str, time: float | None = None) -> ChainEx
     for j in chain:
         frame = scene.frames[j]
         notes: list[str] = []
-        ops = list(frame.ops)
-        if hasattr(frame, "explain_ops"):  # a reader's frame that explains itself (glTF)
-            ops, own_notes = frame.explain_ops(time)
-            notes += own_notes
-        elif frame.track is not None:
+        if frame.track is not None:
             ops, note = _track_ops(frame, time)
             notes.append(note)
-        elif frame.form == "usd":
-            ops, usd_notes = _usd_ops(frame, time)
-            notes += usd_notes
+        else:
+            ops = list(frame.ops_at(time))
+            notes += frame.notes(time)
         steps = _steps(ops)
         product = np.eye(4)
         for s in steps:
@@ -367,7 +348,7 @@ def explain_chain(scene: Scene, path: str, time: float | None = None) -> ChainEx
                 local=np.array(local[j]),
                 running=running.copy(),
                 scene_world=np.array(world[j]),
-                mesh=frame.mesh,
+                mesh=None if frame.mesh is None else frame.mesh.label,
                 instance_of=frame.instance_of,
                 notes=notes,
             )

@@ -16,7 +16,7 @@ What a file becomes
   :mod:`.animation` says, clamped to its keys; ``time_range`` is its key range.
 - EXT_mesh_gpu_instancing: each instance is a frame ``<node path>/instance_<i>`` (its
   T·R·S from the extension's accessors) holding the node's mesh.
-- Meshes: a frame's ``mesh_source`` is a :class:`~.mesh.GltfMeshSource` (all primitives).
+- Meshes: a frame's ``mesh`` (and ``mesh_source``) is a :class:`~.mesh.GltfMeshSource`.
 
 Errors: :mod:`.document` (JSON syntax, GLB structure, buffers, accessors) and
 :mod:`.nodes` (bad values, cycles, two parents), each at its JSON path. Findings: what
@@ -27,7 +27,6 @@ missing, required extensions this reader does not know.
 from __future__ import annotations
 
 import os
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -73,11 +72,40 @@ class GltfFrame(Frame):
         self.node = int(scene.nodes[index])
         self.instance = int(scene._instance_of[index])
         self.mesh_source: GltfMeshSource | None = scene._mesh_sources.get(index)
-        super().__init__(ops=scene._authored_ops(index), form="gltf", **kw)
-        if scene._dynamic_part is not None:
-            from .export import track_of
+        super().__init__(ops=scene._authored_ops(index), form="gltf", mesh=self.mesh_source, **kw)
 
-            self.track = track_of(scene, index)
+    @property
+    def animated(self) -> bool:
+        anim = self._scene._dynamic_part
+        return anim is not None and self.node >= 0 and self.node in anim.channels_of
+
+    def keyframes(self) -> Any:
+        """The animation as keyframes (exact for LINEAR channels); an XformtreeError for
+        STEP and CUBICSPLINE, which keyframes cannot hold."""
+        if not self.animated:
+            return None
+        from .export import track_of
+
+        track = track_of(self._scene, self._index)
+        if track is None:
+            anim = self._scene._dynamic_part
+            kinds = sorted(
+                {anim.sets.channels[c].interpolation for c in anim.channels_of[self.node]}
+                - {"LINEAR"}
+            )
+            raise XformtreeError(
+                f"frame {self.path}: {anim.title} animates it with {'/'.join(kinds)} keys, "
+                "which keyframes (linear, slerp) cannot hold; write one time with --time T "
+                "(or write glTF)",
+                file=self._scene.source,
+            )
+        scale = self._scene.keyframe_time_scale
+        if scale != 1.0:
+            track.times = np.asarray(track.times) * scale
+        return track
+
+    def notes(self, time: float | None) -> list[str]:
+        return self.explain_ops(time)[1]
 
     def ops_at(self, time: float | None) -> list[Op]:
         """The ops with the values of the animation at ``time`` (None: as authored)."""
@@ -100,6 +128,8 @@ class GltfScene(Scene):
     animation_index: int | None
     animation_name: str | None
     time_unit = "seconds"
+    #: key times of :meth:`GltfFrame.keyframes` are seconds times this (a USD writer's 24)
+    keyframe_time_scale = 1.0
     _graph: NodeGraph
     _instance_of: NDArray[np.int64]
     _instance_trs: dict[int, tuple[Array, Array, Array]]
@@ -115,22 +145,6 @@ class GltfScene(Scene):
                 for i, p in enumerate(self._paths)
             ]
         return self._frames
-
-    def prepare_conversion(
-        self,
-        mesh_folder: str | os.PathLike[str] | None,
-        time: float | None,
-        fmt: str = "glb",
-        time_codes_per_second: float = 1.0,
-    ) -> list[str]:
-        """Before a YAML or USD writer: refuse animation they cannot hold (STEP,
-        CUBICSPLINE) unless ``time`` is given, key times in the target's time codes, the
-        meshes exported to ``mesh_folder`` as ``fmt`` files (``frame.mesh`` then names
-        them). Returns warnings."""
-        from .export import prepare_conversion
-
-        folder = None if mesh_folder is None else Path(mesh_folder)
-        return prepare_conversion(self, folder, time, fmt, time_codes_per_second)
 
     def _authored_ops(self, i: int) -> list[Op]:
         node = int(self.nodes[i])
@@ -374,6 +388,10 @@ def _load(path: str | os.PathLike[str], scene: Any, animation: Any) -> GltfScene
         [],
         [],
         names=b.names,
+        format="gltf",
+        time_unit="seconds",
+        time_note="glTF time in seconds",
+        default_time="default (authored values, no animation)",
         up_axis="Y",
         meters_per_unit=1.0,
         source=doc.file,
