@@ -279,8 +279,16 @@ def load_urdf_scene(
                 value=value,
                 visual=visual,
                 collision=collision,
+                mesh=visual if visual is not None else collision,
             )
         )
-    scene = UrdfScene(frames, local, up_axis="Z", source=robot.file, findings=findings)
+    scene = UrdfScene(
+        frames,
+        local,
+        up_axis="Z",
+        source=robot.file,
+        findings=findings,
+        default_time="static (URDF has no animation; joint values as given)",
+    )
     scene.robot, scene.model, scene.q = robot, model, q
     return scene

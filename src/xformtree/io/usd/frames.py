@@ -25,7 +25,9 @@ _PASS = "not xformable in USD, passes its parent's transform through"
 
 class UsdPrimMeshSource:
     """The geometry of a UsdGeom.Mesh prim, in the prim's own space (its points; at a
-    numeric time its time-sampled points). ``file`` is None: it lives in the stage."""
+    numeric time its time-sampled points), or of a primitive shape (Cube, Sphere,
+    Cylinder, Cone, Capsule, Plane: tessellated from its attributes at the time). ``file``
+    is None: it lives in the stage."""
 
     __slots__ = ("_index", "_scene", "file", "label", "prim_path")
 
@@ -50,7 +52,10 @@ class UsdPrimMeshSource:
         from ...mesh.usd_mesh import usd_mesh_from_prim
 
         source = Path(self._scene.source or "")
-        geom = UsdGeom.Mesh(self._scene._prims[self._index])
+        prim = self._scene._prims[self._index]
+        if not prim.IsA(UsdGeom.Mesh):
+            return [self._shape(prim, time)]
+        geom = UsdGeom.Mesh(prim)
         mesh = usd_mesh_from_prim(geom, source)
         if mesh is None:
             warnings.warn(
@@ -73,6 +78,23 @@ class UsdPrimMeshSource:
                     )
                 mesh = mesh.replace(vertices=points)
         return [mesh]
+
+    def _shape(self, prim: Any, time: float | None) -> Mesh:
+        """A primitive shape's mesh from its attributes (USD's fallbacks where unset)."""
+        from pxr import Usd
+
+        from ...mesh.primitives import GPRIM_TYPES, gprim_mesh
+
+        kind = str(prim.GetTypeName())
+        code = Usd.TimeCode.Default() if time is None else Usd.TimeCode(float(time))
+        attrs = {}
+        for name in GPRIM_TYPES[kind]:
+            attr = prim.GetAttribute(name)
+            attrs[name] = attr.Get(code) if attr else None
+        try:
+            return gprim_mesh(kind, attrs, name=prim.GetName())
+        except XformtreeError as e:
+            raise XformtreeError(e.message, file=self._scene.source, prim=self.prim_path) from None
 
 
 class UsdFrame(Frame):

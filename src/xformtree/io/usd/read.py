@@ -249,13 +249,17 @@ class _PrimError(Exception):
 def _type_masks(
     types: Sequence[str], prims: Sequence[Any]
 ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-    """(xformable, mesh) flags of the frames, one IsA per type name."""
+    """(xformable, geometry) flags of the frames, one IsA per type name: a prim has
+    geometry when it is a UsdGeom.Mesh or a primitive shape (Cube, Sphere, …)."""
     from pxr import UsdGeom
+
+    from ...mesh.primitives import GPRIM_TYPES
 
     flags: dict[str, tuple[bool, bool]] = {}
     for t, p in zip(types, prims, strict=True):
         if t not in flags:
-            flags[t] = (bool(p.IsA(UsdGeom.Xformable)), bool(p.IsA(UsdGeom.Mesh)))
+            shape = t in GPRIM_TYPES and bool(p.IsA(UsdGeom.Gprim))
+            flags[t] = (bool(p.IsA(UsdGeom.Xformable)), shape or bool(p.IsA(UsdGeom.Mesh)))
     n = len(types)
     xf = np.fromiter((flags[t][0] for t in types), dtype=bool, count=n)
     mesh = np.fromiter((flags[t][1] for t in types), dtype=bool, count=n)
