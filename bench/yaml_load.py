@@ -3,7 +3,7 @@
 Run: .venv/bin/python bench/yaml_load.py [--frames N] [--repeat K] [--keep FILE]
      .venv/bin/python bench/yaml_load.py --frames 1000000 --load-world
 
-Generates a realistic scene file in SPEC.md's YAML format (a ``frames:`` list mixing nested
+Generates a realistic scene file in the reference's YAML format (a ``frames:`` list mixing nested
 ``children`` and flat ``parent:`` entries, TRS keys with flow lists, some ``ops`` and
 ``keyframes``; 100k frames is ~17 MB), then times, each the best of K runs on the same text:
 
@@ -113,7 +113,7 @@ def _frame_body(
 
 def generate_scene(n_frames: int = 100_000, seed: int = 0) -> str:
     """A YAML scene with exactly `n_frames` frames: groups of nested children (up to 5
-    levels) plus flat `parent:` entries that point into them, in SPEC.md's format."""
+    levels) plus flat `parent:` entries that point into them, in the reference's format."""
     rng = random.Random(seed)
     out = io.StringIO()
     out.write(

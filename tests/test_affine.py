@@ -130,7 +130,7 @@ def test_shear_hand() -> None:
     np.testing.assert_array_equal(m @ [0, 1, 0, 1], [2, 1, 0, 1])
     full = shear(xy=1, xz=2, yx=3, yz=4, zx=5, zy=6)
     np.testing.assert_array_equal(full, [[1, 1, 2, 0], [3, 1, 4, 0], [5, 6, 1, 0], [0, 0, 0, 1]])
-    # SPEC.md's example: shear {xy: k, xz: m} is identity with M[x][y] = k, M[x][z] = m.
+    # the reference's example: shear {xy: k, xz: m} is identity with M[x][y] = k, M[x][z] = m.
     np.testing.assert_array_equal(shear(xy=0.5, xz=-0.25)[0], [1, 0.5, -0.25, 0])
     stack = shear(xy=[1.0, 2.0], zy=3.0)
     assert stack.shape == (2, 4, 4)

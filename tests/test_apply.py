@@ -234,7 +234,7 @@ def test_folder_default_format_is_each_meshs_own(scene_file, tmp_path):
 
 
 def test_spec_path_layout(tmp_path):
-    """SPEC.md: /base/shoulder -> DIR/base/shoulder.glb."""
+    """docs/reference.md: /base/shoulder -> DIR/base/shoulder.glb."""
     out = tmp_path / "out"
     res = xft(SAMPLES / "robot_arm.yaml", "-o", out, "--to", "glb")
     assert res.exit_code == 0, res.output
@@ -365,7 +365,7 @@ def test_merge_usd_keeps_gprims_leaves(scene_file, tmp_path):
 
 
 def test_spec_example_apply_merge_glb(tmp_path, monkeypatch):
-    """SPEC.md: `xft apply samples/robot_arm.yaml -o out/ --merge --to glb`, in a scratch
+    """docs/reference.md: `xft apply samples/robot_arm.yaml -o out/ --merge --to glb`, in a scratch
     folder; the merged file holds the five links moved by their world matrices."""
     import xformtree
 

@@ -244,7 +244,7 @@ def test_external_images_copied_or_referenced(tmp_path: Path) -> None:
     shared = tmp_path / "shared"
     shared.mkdir()
     shutil.move(src_dir / "textures/logo.png", shared / "logo.png")
-    before["images"][0]["uri"] = "../shared/logo.png"
+    before["images"][0]["uri"] = "../elsewhere/logo.png"
     src.write_text(json.dumps(before))
     dst2 = tmp_path / "deep" / "er" / "box.gltf"
     dst2.parent.mkdir(parents=True)

@@ -84,7 +84,7 @@ def test_console_script_is_installed():
     assert XFT.exists(), f"console script missing: {XFT}"
 
 
-# --- SPEC.md's rot examples, as written ---------------------------------------------------
+# --- the reference's rot examples, as written ---------------------------------------------------
 
 
 def test_spec_euler_quat_90():

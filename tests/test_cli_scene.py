@@ -260,7 +260,7 @@ def test_spec_world_example_matches_usd():
 @needs_robot
 def test_spec_relative_example_matches_usd():
     usd = usd_robot_world()
-    gripper = GRIPPER  # SPEC.md's example, as written
+    gripper = GRIPPER  # the reference's example, as written
     want = np.linalg.inv(usd["/base"]) @ usd[gripper]
     doc = ok_json("relative", ROBOT, gripper, "/base")
     assert doc["from"] == gripper and doc["to"] == "/base"

@@ -122,7 +122,7 @@ def test_solar_system_keyframes_as_time_samples(samples, tmp_path):
     convert(samples / "solar_system.yaml", out)
     scene = xformtree.load(samples / "solar_system.yaml")
     stage = Usd.Stage.Open(str(out))
-    # Default time: each keyed frame at its first key (SPEC.md), as USD's default values.
+    # Default time: each keyed frame at its first key (docs/reference.md), as USD's default values.
     assert_worlds_match(scene, stage, None)
     # At key times, between keys (SLERP of orient samples, linear translate/pivot), and
     # outside the keys (both clamp).

@@ -273,7 +273,8 @@ def test_meshes_are_drawn_on_their_frames(tmp_path):
 
 
 @pytest.mark.skipif(
-    importlib.util.find_spec("xformtree.io.usd.read") is None, reason="USD reader (issue 4)"
+    importlib.util.find_spec("xformtree.io.usd.read") is None,
+    reason="no USD reader",
 )
 def test_usd_scene_frames_and_meshes(tmp_path):
     from pxr import Usd, UsdGeom

@@ -60,7 +60,7 @@ def load(name: str):
 
 
 def xft(*args: str) -> subprocess.CompletedProcess[str]:
-    """The installed console script, run from the repository root as SPEC.md's examples."""
+    """The installed console script, run from the repository root as the reference's examples."""
     proc = subprocess.run(
         [str(XFT), *args], cwd=ROOT, capture_output=True, text=True, timeout=60, check=False
     )

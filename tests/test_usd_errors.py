@@ -1,4 +1,4 @@
-"""Bad USD input (SPEC.md "Errors", issue 4 "What bad input gets") and ``check`` on USD.
+"""Bad USD input (docs/reference.md, "Running it" and "OpenUSD stages") and ``check`` on USD.
 
 - A file that is not a stage, a layer that fails to parse, an invalid or non-invertible
   op: XformtreeError ``FILE: /prim: …`` (or USD's FILE:LINE:COL for a parse error), exit 1

@@ -455,7 +455,7 @@ def test_loc_through_an_alias_points_into_the_anchor():
 
 
 def test_loc_deep_in_a_1000_level_nested_document():
-    """SPEC.md: nested `children` at least 1,000 levels deep (2,000+ YAML levels)."""
+    """docs/reference.md: nested `children` at least 1,000 levels deep (2,000+ YAML levels)."""
     n = 1000
     lines = ["frames:"]
     for i in range(n):

@@ -68,7 +68,7 @@ def S(x, y, z) -> np.ndarray:
 
 
 def trs(t=(0, 0, 0), r=None, s=(1, 1, 1), p=(0, 0, 0)) -> np.ndarray:
-    """T(t)·T(p)·R·S·T(-p), as SPEC.md's TRS form, from the hand-written parts."""
+    """T(t)·T(p)·R·S·T(-p), as the reference's TRS form, from the hand-written parts."""
     r = np.eye(3) if r is None else r
     return T(*t) @ T(*p) @ affine(r) @ S(*s) @ T(*(-np.asarray(p, dtype=float)))
 
@@ -83,7 +83,7 @@ def write(tmp_path: Path, text: str, name: str = "scene.yaml") -> Path:
     return path
 
 
-# ---- SPEC.md's example ---------------------------------------------------------------------
+# ---- the reference's example ---------------------------------------------------------------------
 
 
 @pytest.fixture(scope="module")

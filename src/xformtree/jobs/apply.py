@@ -1,4 +1,4 @@
-"""``apply``: bake a scene's transforms into its meshes and write them (SPEC.md, ``apply``).
+"""``apply``: bake a scene's transforms into its meshes and write them (see docs/reference.md).
 
 Conventions: column vectors (``v' = M·v``). The meshes of frame i are baked with
 
@@ -33,7 +33,7 @@ Output layouts
   otherwise its meshes are child prims (``mesh``, or their own names, made unique among the
   frame's children), so a USD scene's Mesh prims keep their own paths.
 
-Rules (SPEC.md, "Errors"): apply needs geometry, so a missing mesh file, or a scene without
+Rules: apply needs geometry, so a missing mesh file, or a scene without
 any mesh, is an XformtreeError; OUT and the files beside it (a ``.gltf``'s ``.bin``, an
 ``.obj``'s ``.mtl``) are never an input (the scene file, its USD layers, a mesh file); every
 output is written atomically (temporary file beside it, then rename); an existing output is

@@ -10,7 +10,7 @@ cannot hold exactly is refused with the reason (e.g. USD animation that is not T
 ``time`` then writes the scene as it is at one time. USD -> USD is refused: usdcat keeps
 every opinion, a scene model cannot.
 
-Rules (SPEC.md, "Errors"): the output is written atomically (temporary file beside it, then
+Rules: the output is written atomically (temporary file beside it, then
 rename: an error leaves no partial file); the input is never overwritten (OUT naming the
 SCENE is refused, whatever the flags); an existing OUT is refused unless ``overwrite`` (or
 kept with ``skip_existing``); a missing mesh file is an error for convert.

@@ -1,6 +1,6 @@
 """Transforming streamed rows of x, y, z between frames (``xft points``).
 
-Conventions (SPEC.md): column vectors, ``a2b`` maps coordinates in frame A to frame B.
+Conventions (docs/reference.md): column vectors, ``a2b`` maps coordinates in frame A to frame B.
 Points have w = 1 (``A·p + t``), vectors w = 0 (``A·v``, translation ignored), normals
 transform by the inverse transpose of the linear part and are renormalized (a zero normal
 stays zero), so they stay perpendicular to transformed tangents under non-uniform scale

@@ -1,7 +1,7 @@
 """Inspection of a scene: frame changes, decompositions, and the chain that explains a world
 matrix. Data only; the CLI formats it.
 
-Conventions (SPEC.md): column vectors (p' = M·p), matrices (..., 4, 4) as rows with the
+Conventions (docs/reference.md): column vectors (p' = M·p), matrices (..., 4, 4) as rows with the
 translation in ``M[..., :3, 3]``; in a product the right-most factor acts first. Paths are
 USD-like (``/base/shoulder``); ``/`` alone is the world frame (identity), so it can be used
 wherever a frame is (``relative``, ``points``, ``world --relative-to``). Euler angles in
@@ -263,7 +263,7 @@ def _steps(ops: Sequence[Op]) -> list[OpStep]:
 
 
 def _track_ops(frame: Any, time: float | None) -> tuple[list[Op], str]:
-    """TRS ops of a keyed frame at ``time`` (channels interpolated as SPEC.md says:
+    """TRS ops of a keyed frame at ``time`` (channels interpolated as docs/reference.md says:
     translate, scale, pivot linearly, rotation by SLERP or squad, times clamped), and a
     note."""
     from ..rotation.slerp import slerp

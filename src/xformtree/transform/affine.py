@@ -1,6 +1,6 @@
 """Affine 4x4 transforms: builders, products, inverses, decomposition.
 
-Conventions (SPEC.md):
+Conventions (docs/reference.md):
 
 - Column vectors: ``p' = M·p``. A point has w = 1, a direction w = 0; normals transform by
   the inverse transpose of the linear part.
@@ -244,7 +244,7 @@ def shear(
     zx: ArrayLike = 0.0,
     zy: ArrayLike = 0.0,
 ) -> Array:
-    """Shear: identity with ``M[x][y] = xy``, ``M[x][z] = xz``, … (SPEC.md's ``shear`` op).
+    """Shear: identity with ``M[x][y] = xy``, ``M[x][z] = xz``, … (the reference's ``shear`` op).
 
     So x' = x + xy·y + xz·z, y' = y + yx·x + yz·z, z' = z + zx·x + zy·y. Each coefficient is
     a number or an array; they broadcast together to the stack shape.

@@ -1,6 +1,6 @@
 """Transform operations: the ordered ``ops`` of a frame, and the TRS form.
 
-Conventions (SPEC.md): column vectors, matrices (4, 4) with the translation in ``M[:3, 3]``,
+Conventions: column vectors, matrices (4, 4) with the translation in ``M[:3, 3]``,
 quaternions w x y z. Op values are in the units YAML authors them in: **degrees** for every
 angle, plain numbers otherwise.
 

@@ -1,4 +1,4 @@
-# SPEC.md's example scene, as written there (tests/test_yamlscene.py computes it by hand).
+# the reference's example scene, as written there (tests/test_yamlscene.py computes it by hand).
 # meshes/body.obj exists next to this file; meshes/wheel.obj does not (a finding).
 xformtree: 1                  # schema version; optional, 1 is the default
 up_axis: Y                    # Y (default) or Z

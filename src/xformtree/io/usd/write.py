@@ -20,7 +20,7 @@ How a frame becomes xformOps (``xformOpOrder`` is a matrix product, as our ``ops
   (``translate``, ``translate:op2``…).
 - Keyed frames: time samples on ``translate``, ``translate:pivot``, ``orient`` (USD slerps
   quatd samples along the shortest arc, as our keyframes do) and ``scale``; the first key is
-  also the attribute's default value, so USD's default time agrees with ours (SPEC.md).
+  also the attribute's default value, so USD's default time agrees with ours (docs/reference.md).
 
 Meshes become ``UsdGeom.Mesh`` prims (points, face counts and indices, normals, UVs as
 ``primvars:st``, display colours, face GeomSubsets). Gprims are kept leaves, as USD

@@ -1,6 +1,6 @@
 """The YAML scene reader: a parsed :class:`~xformtree.io.yaml.parser.YamlDoc` -> :class:`Scene`.
 
-The format is SPEC.md's "YAML scenes". Conventions: column vectors; a TRS frame's local
+The format is the reference's "YAML scenes". Conventions: column vectors; a TRS frame's local
 matrix is M = T(translate)·T(pivot)·R·S·T(-pivot) (USD's XformCommonAPI order), an ``ops``
 frame's is M = ops[0]·ops[1]·…·ops[n-1] (USD's xformOpOrder); every angle in the file is
 in degrees; quaternions are w x y z. ``rotate: [x, y, z]`` is always the angles about X, Y
@@ -265,10 +265,10 @@ class _Reader(_Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Findings)
 
 
 def scene_from_yaml(doc: YamlDoc, base_dir: str | os.PathLike[str]) -> Scene:
-    """The scene a parsed YAML document describes (SPEC.md "YAML scenes").
+    """The scene a parsed YAML document describes (docs/reference.md "YAML scenes").
 
     ``base_dir`` is the folder mesh paths are relative to (the YAML file's folder). Raises
-    XformtreeError located in the document for anything SPEC.md calls an error; missing
+    XformtreeError located in the document for anything docs/reference.md calls an error; missing
     mesh files and non-unit quaternions or axes as authored are ``Scene.findings``.
     """
     return _read(doc, base_dir, drop_data=False)

@@ -1,6 +1,6 @@
 """The YAML scene schema: the keys each mapping may have, names, and the checks of single
 values (numbers, vectors, mappings with fixed keys, Euler sequences, unit vectors) with the
-located error for each way a value can be wrong (SPEC.md "YAML scenes")."""
+located error for each way a value can be wrong (docs/reference.md "YAML scenes")."""
 
 from __future__ import annotations
 

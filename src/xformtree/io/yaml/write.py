@@ -1,4 +1,4 @@
-"""Scene -> YAML scene text in the ``ops`` form (SPEC.md, "YAML scenes").
+"""Scene -> YAML scene text in the ``ops`` form (docs/reference.md, "YAML scenes").
 
 Every frame is written with ``ops`` (``M = ops[0]·ops[1]·…·ops[n-1]``, column vectors,
 angles in degrees, quaternions w x y z, ``matrix`` ops as rows with the translation in the
