@@ -241,16 +241,16 @@ def test_external_images_copied_or_referenced(tmp_path: Path) -> None:
     assert_close_rel(world_vertices(dst), transformed(UP_UNITS, world_vertices(src)))
 
     # An image outside the document's folder is referenced where it is, not copied.
-    shared = tmp_path / "shared"
-    shared.mkdir()
-    shutil.move(src_dir / "textures/logo.png", shared / "logo.png")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    shutil.move(src_dir / "textures/logo.png", elsewhere / "logo.png")
     before["images"][0]["uri"] = "../elsewhere/logo.png"
     src.write_text(json.dumps(before))
     dst2 = tmp_path / "deep" / "er" / "box.gltf"
     dst2.parent.mkdir(parents=True)
     edit_asset(src, dst2, UP_UNITS)
     uri = json.loads(dst2.read_text())["images"][0]["uri"]
-    assert (dst2.parent / uri).resolve() == (shared / "logo.png").resolve()
+    assert (dst2.parent / uri).resolve() == (elsewhere / "logo.png").resolve()
 
 
 def test_data_uri_buffers_stay_embedded(tmp_path: Path) -> None:
