@@ -114,6 +114,31 @@ def reader_for(path: str | os.PathLike[str]) -> Reader:
     return reader
 
 
+def _refuse_special_file(path: str | os.PathLike[str]) -> None:
+    """A scene is a regular file: a device (a link to /dev/zero), a FIFO or a folder would
+    be read without end or make no sense, so it is refused before any reader opens it. A
+    missing file is left to the reader (its own FileNotFoundError)."""
+    import stat
+
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return
+    if not stat.S_ISREG(mode):
+        kind = (
+            "a folder"
+            if stat.S_ISDIR(mode)
+            else "a FIFO"
+            if stat.S_ISFIFO(mode)
+            else "a device"
+            if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
+            else "a socket"
+        )
+        raise XformtreeError(
+            f"not a regular file ({kind}): expected a scene file", file=os.fspath(path)
+        )
+
+
 def load(path: str | os.PathLike[str], **options: Any) -> Scene:
     """Read a scene file with the reader its extension selects.
 
@@ -121,6 +146,7 @@ def load(path: str | os.PathLike[str], **options: Any) -> Scene:
     XformtreeError. Bad data raises XformtreeError with its location.
     """
     reader = reader_for(path)
+    _refuse_special_file(path)
     ctx_given, ctx_fallback = _CONTEXT.get()
     given = {k: v for k, v in ctx_fallback.items() if k in reader.options and v is not None}
     given.update(ctx_given)

@@ -167,7 +167,8 @@ class TrackSet:
                 if self._squad is not None:
                     out[name] = self._squad.sample(out[name], j, j1, u)
             else:
-                out[name] = a + (b - a) * u[:, None]
+                w = u[:, None]  # (1 - u)·a + u·b: no b - a to overflow, exact at both keys
+                out[name] = (1.0 - w) * a + w * b
         return out
 
     def sample(self, time: float | None) -> Array:
