@@ -18,7 +18,14 @@ from xformtree.errors import XformtreeError
 XFT = Path(sys.executable).with_name("xft")
 
 
-@pytest.mark.parametrize("ext", sorted({e for r in xformtree.readers() for e in r.extensions}))
+# The shipped formats only: a test module may register one of its own in this process
+# (tests/test_contract.py's .fake), which the xft subprocess does not know.
+SHIPPED = {
+    e for r in xformtree.readers() if r.target.startswith("xformtree.") for e in r.extensions
+}
+
+
+@pytest.mark.parametrize("ext", sorted(SHIPPED))
 def test_a_device_behind_a_scene_name_is_refused_at_once(tmp_path, ext):
     link = tmp_path / f"scene{ext}"
     link.symlink_to("/dev/zero")
