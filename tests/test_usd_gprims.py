@@ -113,3 +113,30 @@ def test_convert_and_plot_read_gprims(tmp_path):
         [str(XFT), "plot", str(usda), "-o", str(png)], capture_output=True, text=True, timeout=120
     )
     assert proc.returncode == 0 and png.stat().st_size > 0, proc.stderr
+
+
+def test_batch_bake_tessellates_gprims_in_world_space(tmp_path):
+    usda = tmp_path / "all_primitives.usda"
+    make_stage(usda)
+    out = tmp_path / "out"
+    report = tmp_path / "report.json"
+    proc = subprocess.run(
+        [str(XFT), "batch", str(usda), "-o", str(out), "--mode", "bake", "--report", str(report)],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    import json
+
+    (entry,) = json.loads(report.read_text())["files"]
+    assert entry["meshes"] == len(SHAPES)
+    assert sum("tessellated into a Mesh" in w for w in entry["warnings"]) == len(SHAPES)
+    baked = Usd.Stage.Open(str(out / usda.name))
+    cache = UsdGeom.XformCache(Usd.TimeCode.Default())
+    for name, (m, lo, hi) in usd_extents(usda).items():
+        (prim,) = [p for p in baked.Traverse() if p.GetName() == name]
+        assert prim.IsA(UsdGeom.Mesh), name
+        np.testing.assert_allclose(np.array(cache.GetLocalToWorldTransform(prim)), np.eye(4))
+        pts = np.array(UsdGeom.Mesh(prim).GetPointsAttr().Get(), dtype=np.float64)
+        local = (pts - m[:3, 3]) @ np.linalg.inv(m[:3, :3]).T  # back through USD's matrix
+        np.testing.assert_allclose(local.min(0), lo, atol=1e-5, err_msg=name)
+        np.testing.assert_allclose(local.max(0), hi, atol=1e-5, err_msg=name)

@@ -4,8 +4,11 @@ The output is the input's root layer plus, in it, for every composed prim:
 
 - every Xformable gets an empty ``xformOpOrder`` (its local transform is the identity;
   the hierarchy is kept), except prims whose own place matters beyond points: cameras,
-  lights and implicit gprims (Cube, Sphere, …, which have no points to bake) get one op
+  lights and implicit gprims USD has no tessellation of here get one op
   ``xformOp:transform:xformtree`` = NW_parent⁻¹·M·W, so they stay where M puts them;
+- the primitive shapes (Cube, Sphere, Cylinder, Cone, Capsule, Plane) become Mesh prims
+  tessellated by :mod:`xformtree.mesh.primitives` at the time, in world space (a named
+  loss: their size and radius no longer drive them);
 - every PointBased prim (Mesh, BasisCurves, Points, …) gets its points mapped by
   B = NW⁻¹·M·W and every primvar or attribute by its role: points by B, normals by B's
   inverse transpose (renormalized), vectors by B's linear part; ``extent`` recomputed;
@@ -44,7 +47,47 @@ def _keeps_place(prim: Any) -> bool:
 
     if prim.IsA(UsdGeom.Camera) or prim.HasAPI(UsdLux.LightAPI):
         return True
-    return prim.IsA(UsdGeom.Gprim) and not prim.IsA(UsdGeom.PointBased)
+    return prim.IsA(UsdGeom.Gprim) and not prim.IsA(UsdGeom.PointBased) and not _is_shape(prim)
+
+
+def _is_shape(prim: Any) -> bool:
+    from ..mesh.primitives import GPRIM_TYPES
+
+    return str(prim.GetTypeName()) in GPRIM_TYPES
+
+
+def _tessellate(prim: Any, b: Array, code: Any, log: LossLog) -> None:
+    """Turn the primitive shape ``prim`` into a Mesh prim whose points are its
+    tessellation taken through ``b`` (outward faces kept: orientation flips when det < 0)."""
+    from pxr import Gf, Sdf, UsdGeom, Vt
+
+    from ..mesh.primitives import GPRIM_TYPES, gprim_mesh
+
+    kind = str(prim.GetTypeName())
+    attrs = {}
+    for name in GPRIM_TYPES[kind]:
+        attr = prim.GetAttribute(name)
+        attrs[name] = attr.Get(code) if attr else None
+    try:
+        mesh = gprim_mesh(kind, attrs, name=prim.GetName())
+    except XformtreeError as e:
+        raise XformtreeError(e.message, prim=str(prim.GetPath())) from None
+    points = mesh.vertices @ b[:3, :3].T + b[:3, 3]
+    prim.SetTypeName("Mesh")
+    geom = UsdGeom.Mesh(prim)
+    geom.CreatePointsAttr().Set(Vt.Vec3fArray([Gf.Vec3f(*p) for p in points.tolist()]))
+    geom.CreateFaceVertexCountsAttr().Set(Vt.IntArray(mesh.face_counts.tolist()))
+    geom.CreateFaceVertexIndicesAttr().Set(Vt.IntArray(mesh.face_indices.tolist()))
+    flip = np.linalg.det(b[:3, :3]) < 0
+    orient = UsdGeom.Tokens.leftHanded if flip else UsdGeom.Tokens.rightHanded
+    prim.CreateAttribute("orientation", Sdf.ValueTypeNames.Token, False).Set(orient)
+    geom.CreateSubdivisionSchemeAttr().Set(UsdGeom.Tokens.none)
+    log.loss(
+        "primitive-tessellated",
+        f"{kind} tessellated into a Mesh in world space (its {', '.join(GPRIM_TYPES[kind])} "
+        "no longer drive it)",
+        str(prim.GetPath()),
+    )
 
 
 def check_bakeable(stage: Any, time: float | None, file: str) -> None:
@@ -176,9 +219,14 @@ def usd_bake_edit(stage: Any, matrix: Array, time: float | None, log: LossLog) -
     frozen = time is not None
     if frozen:
         log.loss("animation-frozen", f"transforms and points frozen at time code {time:g}")
+    shapes = [_is_shape(prim) for prim, _, _ in plan]
     values = [
-        _baked_values(prim, b, code) if prim.IsA(UsdGeom.PointBased) else [] for prim, b, _ in plan
+        _baked_values(prim, b, code) if prim.IsA(UsdGeom.PointBased) and not shape else []
+        for (prim, b, _), shape in zip(plan, shapes, strict=True)
     ]
+    for (prim, b, _), shape in zip(plan, shapes, strict=True):
+        if shape:  # after the values above: a tessellated shape is a Mesh from here on
+            _tessellate(prim, b, code, log)
     for (prim, _b, local), new_values in zip(plan, values, strict=True):
         xf = UsdGeom.Xformable(prim)
         xf.ClearXformOpOrder()

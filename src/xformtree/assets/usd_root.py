@@ -251,7 +251,9 @@ def usd_edit(
         if mode == "bake":
             if not layer.Save():
                 raise XformtreeError("USD cannot save the output layer", file=str(dst))
-            usd_bake_edit(Usd.Stage.Open(layer), matrix, time, log)
+            baked = Usd.Stage.Open(layer)
+            usd_bake_edit(baked, matrix, time, log)
+            log.counts = _mesh_counts(baked)  # primitive shapes are meshes now
         elif not (metrics_only and metrics) and not np.array_equal(matrix, np.eye(4)):
             for prim in targets:
                 _author_op(layer, prim, matrix)
