@@ -71,20 +71,23 @@ def _source() -> tuple[list[str], int, Any]:
 
 
 def _template(fmt: str, path: str, usd_layout: bool) -> str:
-    """One row's output with ``%s`` slots (text) or ``%r`` slots (csv, json) for the 12
-    entries of the rows above the affine row 0 0 0 1, which is written as text (in USD's
-    layout, where it is the last column, all 16 entries are slots)."""
+    """One row's output for one link. Text: a ``%s`` slot per number (rounded) of the rows
+    above the affine row 0 0 0 1, which is written as text (in USD's layout, where it is
+    the last column, all 16 entries are slots). csv: one ``%s`` for those numbers joined
+    (:func:`~xformtree_cli.render.format.repr_rows`); json: a ``%d`` row number and one
+    ``%s`` per matrix row written so."""
+    esc = path.replace("%", "%%")  # a literal in the template
     if fmt == "csv":
         tail = "" if usd_layout else ",0.0,0.0,0.0,1.0"
-        return path + "," + ",".join(["%r"] * (16 if usd_layout else 12)) + tail + "\n"
+        return esc + ",%s" + tail + "\n"
     if fmt == "json":
-        rows = ["[" + ", ".join(["%r"] * 4) + "]"] * 4
+        rows = ["[%s]"] * 4
         if not usd_layout:
             rows[3] = "[0.0, 0.0, 0.0, 1.0]"
-        head = '{"row": %d, "path": ' + _format.json_document(path)[:-1]
+        head = '{"row": %d, "path": ' + _format.json_document(path)[:-1].replace("%", "%%")
         return head + ', "matrix": [' + ", ".join(rows) + "]}\n"
     tail = "" if usd_layout else " 0 0 0 1"
-    return path + "  " + " ".join(["%s"] * (16 if usd_layout else 12)) + tail + "\n"
+    return esc + "  " + " ".join(["%s"] * (16 if usd_layout else 12)) + tail + "\n"
 
 
 def stream_poses(
@@ -172,11 +175,15 @@ def _emit(
     if fmt == "text":
         tokens = _format.text_rows(flat.reshape(-1, width), precision).split()
         return (template * n) % tuple(tokens)
-    if fmt == "json":
-        rows = np.arange(row0 + 1, row0 + n + 1, dtype=np.float64)
-        values = np.concatenate([np.repeat(rows[:, None, None], len(links), axis=1), flat], axis=2)
+    k = len(links)
+    if fmt == "json":  # the row number, then the link's matrix rows, per (row, link)
+        m = width // 4
+        values = np.empty((n, k, m + 1), dtype=object)
+        values[:, :, 0] = np.arange(row0 + 1, row0 + n + 1)[:, None]
+        rows = _format.repr_rows(flat.reshape(-1, 4), ", ")
+        values[:, :, 1:] = np.array(rows, dtype=object).reshape(n, k, m)
         return (template * n) % tuple(values.ravel().tolist())
-    return (template * n) % tuple(flat.ravel().tolist())
+    return (template * n) % tuple(_format.repr_rows(flat.reshape(-1, width)))
 
 
 def _path_scene(model: Any) -> Any:

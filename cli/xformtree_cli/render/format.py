@@ -6,8 +6,9 @@
   significant digits (``1e+308``, not 309 digits).
 - csv / json: full precision, the shortest repr that round-trips (Python's ``repr``).
 
-Blocks are formatted with one ``%``-format of a row template repeated per row (or one
-``str()`` of a nested list), then regexes over the whole string: no Python call per value.
+Blocks are formatted with one ``%``-format of a row template repeated per row: no Python
+call per value (the full-precision digits of a whole block come from one call, see
+:func:`repr_tokens`).
 """
 
 from __future__ import annotations
@@ -27,6 +28,8 @@ __all__ = [
     "json_document",
     "json_lines",
     "plain",
+    "repr_rows",
+    "repr_tokens",
     "text_rows",
 ]
 
@@ -145,19 +148,71 @@ def csv_header(columns: Sequence[str]) -> str:
     return ",".join(columns) + "\n"
 
 
+#: Where the shortest round-trip digits of orjson (ryu) are written as ``repr`` writes
+#: them: positional notation, ``.0`` on integers. Outside it (and for nan, inf) ``repr``
+#: switches to exponents (``1e-05``, ``1e+16``), which orjson writes otherwise.
+_POSITIONAL = (1e-4, 1e16)
+
+
+def _odd(v: np.ndarray) -> np.ndarray:
+    """Where ``repr`` writes an exponent or a word (outside ``_POSITIONAL``, non-finite)."""
+    with np.errstate(invalid="ignore"):
+        a = np.abs(v)
+        return ~(((a >= _POSITIONAL[0]) & (a < _POSITIONAL[1])) | (a == 0.0))
+
+
+def repr_rows(values: np.ndarray, sep: str = ",") -> list[str]:
+    """Each row of ``values`` (n, w) as its numbers' ``repr(float(x))`` joined by ``sep``
+    (-0.0 as 0.0): ``["0.5,1.0,1e-05", …]``.
+
+    The shortest round-trip digits of a whole block come from one ``orjson.dumps`` call
+    (its ryu formatter, several times faster than a ``repr`` per value), cut into rows at
+    the brackets; a row holding a value ``repr`` writes with an exponent, or a non-finite
+    one, is written by ``repr`` itself.
+    """
+    import orjson
+
+    v = np.ascontiguousarray(_clean(values))
+    n = v.shape[0]
+    if n == 0:
+        return []
+    if v.ndim != 2 or v.shape[1] == 0:
+        raise ValueError(f"expected rows (n, w) with w > 0, got {v.shape}")
+    text = orjson.dumps(v, option=orjson.OPT_SERIALIZE_NUMPY)[2:-2].decode()
+    if sep != ",":
+        text = text.replace(",", sep)
+    rows = text.split("]" + sep + "[")
+    for i in np.flatnonzero(_odd(v).any(axis=1)).tolist():
+        rows[i] = sep.join(map(repr, v[i].tolist()))
+    return rows
+
+
+def repr_tokens(values: np.ndarray) -> list[str]:
+    """Every value of ``values`` (flattened, -0.0 as 0.0) as ``repr(float(x))`` writes it
+    (see :func:`repr_rows`)."""
+    v = _clean(values).reshape(-1)
+    return ",".join(repr_rows(v[None])).split(",") if len(v) else []
+
+
+_SLOT = re.compile(r"%(.)")
+
+
 def _repeat(values: np.ndarray, row_template: str) -> str:
     """``row_template`` (one ``%r`` per value of a row) filled for every row at once."""
     v = _clean(values)
     n = v.shape[0]
     if n == 0:
         return ""
-    return (row_template * n) % tuple(v.ravel().tolist())
+    template = _SLOT.sub(lambda m: "%s" if m.group(1) == "r" else m.group(0), row_template)
+    return (template * n) % tuple(repr_tokens(v))
 
 
 def csv_rows(values: np.ndarray) -> str:
     """Rows ``(n, w)`` as csv lines at full precision (shortest round-trip repr)."""
     v = np.atleast_2d(values)
-    return _repeat(v, ",".join(["%r"] * v.shape[1]) + "\n")
+    if v.shape[0] == 0:
+        return ""
+    return "\n".join(repr_rows(v)) + "\n"
 
 
 def _nested_template(shape: tuple[int, ...]) -> str:

@@ -42,6 +42,7 @@ class SceneMatrices:
     _compose_plan: ComposePlan | None
     _local_cache: dict[Any, Array]
     _world_cache: dict[Any, Array]
+    compose_parents: NDArray[np.int64]
 
     if TYPE_CHECKING:
 
@@ -146,7 +147,51 @@ class SceneMatrices:
 
     def world_of(self, path: str, time: float | None = None) -> Array:
         """(4, 4) world matrix of the frame at ``path`` (read-only)."""
-        return self.world(time)[self.index(path)]
+        return self.worlds_at([self.index(path)], time)[0]
+
+    def worlds_at(self, indices: ArrayLike, time: float | None = None) -> Array:
+        """(k, 4, 4) world matrices of the frames ``indices`` (a new read-only array).
+
+        Unless every world at ``time`` is cached already, only the chains from the roots
+        down to these frames are composed (one product per frame on them), when they hold
+        few of the scene's frames: one frame of a million needs its ancestors only.
+        """
+        idx = np.asarray(indices, dtype=np.int64).reshape(-1)
+        n = len(self.parents)
+        if len(idx) and not ((idx >= -n) & (idx < n)).all():
+            raise XformtreeError(f"frame index out of range for {n} frames")
+        idx = idx % n if n else idx
+        got = self._world_cache.get(self._key(time))
+        order = None if got is not None else self._chains(idx, max(n // 8, 64))
+        if order is None:
+            out = np.array(self.world(time)[idx])
+        else:
+            local = self.local(time)
+            cp = self.compose_parents
+            world: dict[int, Array] = {}
+            for i in order:
+                p = int(cp[i])
+                world[i] = local[i] if p < 0 else world[p] @ local[i]
+            out = np.array([world[i] for i in idx.tolist()]).reshape(len(idx), 4, 4)
+        out.flags.writeable = False
+        return out
+
+    def _chains(self, idx: NDArray[np.int64], limit: int) -> list[int] | None:
+        """The frames on the chains root -> each of ``idx`` (compose parents), each once,
+        every frame after its compose parent; None when they are more than ``limit``."""
+        cp = self.compose_parents
+        done: set[int] = set()
+        order: list[int] = []
+        for i in idx.tolist():
+            up: list[int] = []
+            while i >= 0 and i not in done:
+                done.add(i)
+                up.append(i)
+                i = int(cp[i])
+            order += reversed(up)
+            if len(order) > limit:
+                return None
+        return order
 
     def relative(self, from_path: str, to_path: str, time: float | None = None) -> Array:
         """The matrix mapping coordinates in frame FROM to coordinates in frame TO:

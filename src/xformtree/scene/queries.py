@@ -94,16 +94,18 @@ def select_world(
     """Paths and (N, 4, 4) matrices of the frames matching ``patterns`` (all when empty),
     in depth-first order. With ``relative_to=F`` each matrix is W_F⁻¹·W (coordinates in
     the frame, expressed in F). A pattern that matches nothing is an error."""
-    world = np.asarray(scene.world(time))
-    if patterns:
-        idx = np.unique(np.asarray(scene.select(list(patterns)), dtype=np.int64))
-    else:
-        idx = np.arange(len(scene), dtype=np.int64)
-    mats = world[idx]
+    if not patterns:
+        mats = np.asarray(scene.world(time))
+        if relative_to is not None:
+            mats = _world_to(scene, relative_to, time) @ mats
+        return scene.paths(), np.array(mats)
+    # Only the selected frames: their paths (each O(depth), not every path of a deep
+    # chain) and the worlds of their chains (not every frame's, when they are few).
+    idx = np.unique(np.asarray(scene.select(list(patterns)), dtype=np.int64))
+    mats = scene.worlds_at(idx, time)
     if relative_to is not None:
         mats = _world_to(scene, relative_to, time) @ mats
-    paths = scene.paths()
-    return [paths[i] for i in idx.tolist()], np.array(mats)
+    return [scene.path(i) for i in idx.tolist()], np.array(mats)
 
 
 # --------------------------------------------------------------------------------------------

@@ -1,0 +1,45 @@
+"""Full-precision block formatting: every number exactly as Python's repr writes it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from xformtree_cli.render import format as fmt
+
+
+def _values() -> np.ndarray:
+    rng = np.random.default_rng(7)
+    n = 60_000
+    v = rng.standard_normal(n) * 10.0 ** rng.integers(-30, 30, n)
+    edges = [
+        *(0.0, -0.0, 1.0, -1.0, 0.5, 1e-4, -1e-4, 9.999999999999999e-05, 1e-5, 1e15, 1e16),
+        *(9999999999999998.0, 2.0**53, 2.0**60, 5e-324, 1.7976931348623157e308, 0.1, 1 / 3),
+        *(6.123233995736766e-17, float("inf"), float("-inf"), float("nan"), 123456.0),
+    ]
+    return np.concatenate([v, np.round(v[:5000]), np.array(edges)])
+
+
+def test_repr_rows_match_python_repr() -> None:
+    v = _values()
+    v = v[: len(v) // 12 * 12].reshape(-1, 12)
+    want = [",".join(repr(float(x) + 0.0) for x in row) for row in v.tolist()]
+    assert fmt.repr_rows(v) == want
+    spaced = [", ".join(repr(float(x) + 0.0) for x in row) for row in v[:, :4].tolist()]
+    assert fmt.repr_rows(v[:, :4], ", ") == spaced
+
+
+def test_repr_tokens_and_csv_rows() -> None:
+    v = _values()
+    assert fmt.repr_tokens(v) == [repr(float(x) + 0.0) for x in v.tolist()]
+    block = v[:3000].reshape(-1, 3)
+    want = "".join(",".join(repr(float(x) + 0.0) for x in row) + "\n" for row in block.tolist())
+    assert fmt.csv_rows(block) == want
+    assert fmt.csv_rows(np.empty((0, 3))) == ""
+    assert fmt.repr_tokens(np.empty(0)) == []
+
+
+def test_repr_rows_shape() -> None:
+    with pytest.raises(ValueError):
+        fmt.repr_rows(np.empty((2, 0)))
+    assert fmt.repr_rows(np.array([[-0.0, 2.0]])) == ["0.0,2.0"]
