@@ -179,6 +179,7 @@ class Scene(SceneMatrices, ScenePaths):
     time_note: str = "the scene file's own time values"
     default_time: str = "default (keyed frames at their first key)"
     prototypes: Mapping[str, PrototypeInfo] | None = None
+    _make_frames: Callable[[], Sequence[Frame]] | None = None
 
     def __init__(
         self,
@@ -325,6 +326,40 @@ class Scene(SceneMatrices, ScenePaths):
             seen.add(k)
 
     @classmethod
+    def from_names(
+        cls,
+        names: Sequence[str],
+        parents: ArrayLike,
+        static_local: ArrayLike,
+        *,
+        keyed: Mapping[int, Track],
+        make_frames: Callable[[], Sequence[Frame]],
+        **kwargs: Any,
+    ) -> Scene:
+        """A scene of frame names (paths joined up the parents on demand), parents,
+        static locals and the tracks of the keyed frames (index -> track), whose Frame
+        objects are made by ``make_frames()`` on first access to ``frames`` (a reader's
+        frames without paths, :class:`_LazyFrame`, with the same names, parents and
+        tracks). Keyword arguments as for the constructor."""
+        scene = cls.__new__(cls)
+        idx = sorted(keyed)
+        scene._init(
+            None,
+            parents,
+            static_local,
+            idx,
+            [keyed[i] for i in idx],
+            up_axis=kwargs.pop("up_axis", "Y"),
+            meters_per_unit=kwargs.pop("meters_per_unit", 1.0),
+            source=kwargs.pop("source", None),
+            findings=kwargs.pop("findings", ()),
+            names=list(names),
+            **kwargs,
+        )
+        scene._make_frames = make_frames
+        return scene
+
+    @classmethod
     def from_arrays(
         cls, paths: Sequence[str], parents: ArrayLike, local: ArrayLike, **kwargs: Any
     ) -> Scene:
@@ -353,6 +388,14 @@ class Scene(SceneMatrices, ScenePaths):
     @property
     def frames(self) -> list[Frame]:
         """The frames, depth-first (as given to from_arrays)."""
+        if self._frames is None and self._make_frames is not None:
+            frames = list(self._make_frames())
+            if len(frames) != len(self):
+                raise XformtreeError(f"expected {len(self)} frames, got {len(frames)}")
+            for i, f in enumerate(frames):
+                if isinstance(f, _LazyFrame):
+                    f._scene, f._index = self, i
+            self._frames, self._make_frames = frames, None
         if self._frames is None:
             static, parents = self._static, self.parents.tolist()
             self._frames = [

@@ -71,7 +71,7 @@ _KIND_SET = frozenset(KINDS)
 _AXIS = {"x": 0, "y": 1, "z": 2}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)  # a million-frame scene holds millions of them
 class Op:
     """One transform operation (see the module docstring for every kind and its value).
 

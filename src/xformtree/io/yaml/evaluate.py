@@ -119,8 +119,9 @@ class _Evaluation(_Values):
             )
         return s / n[:, None]
 
-    def _evaluate(self) -> tuple[np.ndarray, dict[int, Track], list[list[Op]]]:
-        """Local matrices of every def (TRS in one vectorized call), tracks, op lists."""
+    def _evaluate(self) -> tuple[np.ndarray, dict[int, Track]]:
+        """Local matrices of every def (TRS in one vectorized call) and tracks. The defs'
+        op lists are made later, by :meth:`_def_ops`, only when a frame's ops are asked."""
         defs = self.defs
         n = len(self.sample_def)
         T = np.zeros((n, 3))
@@ -128,38 +129,41 @@ class _Evaluation(_Values):
         Q[:, 0] = 1.0
         S = np.ones((n, 3))
         P = np.zeros((n, 3))
-        # per channel, the value tuples of the samples that author it (None elsewhere)
-        rows: list[list[Any]] = []
+        # per channel, the samples that author it and their checked values (for _def_ops)
+        self._channels: list[tuple[list[int], np.ndarray] | None] = []
         for col, arr in ((self.T, T), (self.S, S), (self.P, P)):
-            tuples: list[Any] = [None] * n
+            got = None
             if col.vals:
                 a = self._array(col, 3)
                 col.vals = []  # the authored lists are not needed any more
                 arr[np.asarray(col.samples, dtype=np.int64)] = a
-                for s, row in zip(col.samples, map(tuple, a.tolist()), strict=True):
-                    tuples[s] = row
-            rows.append(tuples)
+                got = (col.samples, a)
+            self._channels.append(got)
         rvals: dict[Any, Any] = {}
         for key, col in self.rgroups.items():
             a = self._array(col, 3)
+            col.vals = []
             if key[0] == "r":
                 q = euler_quat_about_xyz(a, key[1])
             else:
                 q = quat_from_euler(a, key[1], degrees=True)
             Q[np.asarray(col.samples, dtype=np.int64)] = q
-            rvals[key] = a.tolist()
+            rvals[key] = a
+        self._rvals = rvals
         if self.orient.vals:
             col = self.orient
             unit = self._unit_rows(col, self._array(col, 4), "quaternion", "non-unit-quaternion")
+            col.vals = []
             Q[np.asarray(col.samples, dtype=np.int64)] = unit
-            rvals[("o",)] = unit.tolist()
+            rvals[("o",)] = unit
         if self.axis.vals:
             col = self.axis
             unit = self._unit_rows(col, self._array(col, 3), "axis", "non-unit-axis")
+            col.vals = []
             Q[np.asarray(col.samples, dtype=np.int64)] = quat_from_axis_angle(
                 unit, np.asarray(self.angles), degrees=True
             )
-            rvals[("a",)] = unit.tolist()
+            rvals[("a",)] = unit
         with np.errstate(over="ignore", invalid="ignore"):  # non-finite results: error below
             M = trs_matrices(T, Q, S, P) if n else np.empty((0, 4, 4))
 
@@ -182,7 +186,35 @@ class _Evaluation(_Values):
             )
 
         tracks: dict[int, Track] = {}
+        for d, rec in enumerate(defs):
+            if rec.track is not None:
+                s = rec.sample
+                k, times, mask, interpolation = rec.track
+                sl = slice(s, s + k)
+                tracks[d] = Track(
+                    times=np.asarray(times, dtype=np.float64),
+                    translate=T[sl].copy() if mask & 1 else None,
+                    rotation=Q[sl].copy() if mask & 2 else None,
+                    scale=S[sl].copy() if mask & 4 else None,
+                    pivot=P[sl].copy() if mask & 8 else None,
+                    interpolation=interpolation,
+                )
+        return def_local, tracks
+
+    def _def_ops(self) -> list[list[Op]]:
+        """Each def's ops (for ``explain``): its op list, or its TRS keys as ops with the
+        values as checked by :meth:`_evaluate` (which must have run)."""
+        defs = self.defs
+        n = len(self.sample_def)
+        rows: list[list[Any]] = []  # per channel, the value tuple of each sample or None
+        for got in self._channels:
+            tuples: list[Any] = [None] * n
+            if got is not None:
+                for s, row in zip(got[0], map(tuple, got[1].tolist()), strict=True):
+                    tuples[s] = row
+            rows.append(tuples)
         Tl, Sl, Pl = rows
+        rvals = {key: a.tolist() for key, a in self._rvals.items()}
         rot_ref = self.rot_ref
         angles = self.angles
         locator = self.locator
@@ -218,15 +250,4 @@ class _Evaluation(_Values):
                     Pl[s] if mask & 8 else None,
                 )
             )
-            if rec.track is not None:
-                k, times, mask, interpolation = rec.track
-                sl = slice(s, s + k)
-                tracks[d] = Track(
-                    times=np.asarray(times, dtype=np.float64),
-                    translate=T[sl].copy() if mask & 1 else None,
-                    rotation=Q[sl].copy() if mask & 2 else None,
-                    scale=S[sl].copy() if mask & 4 else None,
-                    pivot=P[sl].copy() if mask & 8 else None,
-                    interpolation=interpolation,
-                )
-        return def_local, tracks, def_ops
+        return def_ops

@@ -67,21 +67,33 @@ class _Reader(_Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Findings)
     frames in output order."""
 
     def read(self, *, drop_data: bool = False) -> Scene:
-        """The whole load: structure, then numbers -> matrices, then the Frame objects.
+        """The whole load: structure, then numbers -> matrices; the Frame objects (and
+        their ops) are made when the scene's frames are first asked for (a world matrix
+        needs the parents and locals only).
         ``drop_data``: the document is the reader's own, its data is not needed after the
         structure pass (freed before the matrices and frames are made)."""
         def_of, parents = self.structure()
         if drop_data:
             self.doc.drop_data()
-        def_local, tracks, def_ops = self._evaluate()
-        frames_out = self._frames(def_of, parents, def_ops, tracks)
+        def_local, tracks = self._evaluate()
         if def_of:
             static_local = def_local[np.asarray(def_of, dtype=np.int64)]
         else:
             static_local = np.empty((0, 4, 4))
-        scene = Scene(
-            frames_out,
+        del def_local
+        defs = self.defs
+        keyed = [i for i, d in enumerate(def_of) if d in tracks] if tracks else []
+
+        def make_frames() -> list[Frame]:  # on first use of scene.frames
+            with gc_paused():
+                return self._frames(def_of, parents, self._def_ops(), tracks)
+
+        scene = Scene.from_names(
+            [defs[d].name for d in def_of],
+            parents,
             static_local,
+            keyed={i: tracks[def_of[i]] for i in keyed},
+            make_frames=make_frames,
             up_axis=self.up_axis,
             meters_per_unit=self.meters_per_unit,
             source=self.file,
