@@ -89,3 +89,41 @@ def test_worlds_at_composes_only_the_asked_chains():
     assert not got.flags.writeable
     np.testing.assert_allclose(scene.world_of(scene.path(17)), want[17], rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(scene.worlds_at(np.arange(n)), want, rtol=1e-12, atol=1e-12)
+
+
+def test_yaml_frames_are_made_on_first_use(tmp_path):
+    from xformtree import load
+
+    text = """frames:
+  - name: a
+    translate: [1, 2, 3]
+    rotate: [0, 0, 90]
+  - name: b
+    parent: a
+    ops:
+      - scale: [2, 2, 2]
+  - name: k
+    keyframes:
+      - {time: 0, translate: [0, 0, 0]}
+      - {time: 2, translate: [4, 0, 0]}
+"""
+    file = tmp_path / "s.yaml"
+    file.write_text(text)
+    scene = load(file)
+    rz = np.array([[0.0, -1, 0, 1], [1, 0, 0, 2], [0, 0, 1, 3], [0, 0, 0, 1]])
+    np.testing.assert_allclose(scene.world_of("/a/b"), rz @ np.diag([2.0, 2, 2, 1]), atol=1e-15)
+    np.testing.assert_allclose(scene.world_of("/k", 1.0)[:3, 3], [2.0, 0, 0])
+    assert scene._frames is None  # world matrices need no Frame objects
+    frames = scene.frames
+    assert [f.path for f in frames] == ["/a", "/a/b", "/k"]
+    assert [f.parent for f in frames] == [-1, 0, -1]
+    assert [op.kind for op in frames[0].ops] == ["translate", "rotate_xyz"]
+    assert frames[0].ops[1].value == (0.0, 0.0, 90.0)
+    assert frames[0].source[1:] == (2, 5)  # file line, column of the entry
+    assert frames[2].track is not None and frames[2].animated
+    for f, want in zip(frames[:2], [rz, np.diag([2.0, 2, 2, 1])], strict=True):
+        m = np.eye(4)
+        for op in f.ops:
+            m = m @ op.matrix()
+        np.testing.assert_allclose(m, want, atol=1e-15)
+    assert scene.frames is frames

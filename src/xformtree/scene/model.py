@@ -302,16 +302,21 @@ class Scene(SceneMatrices, ScenePaths):
         )
         self._index: dict[str, int] | None = None
         self._child_index: dict[tuple[int, str], int] | None = None
+        self._name_index: dict[str, int] | None = None
         if paths is not None:
             self._index = {p: i for i, p in enumerate(paths)}
             if len(self._index) != n:
                 self._duplicate(paths, lambda i: paths[i])
         else:
             assert names is not None
-            keys = list(zip(self.parents.tolist(), names, strict=True))
-            self._child_index = dict(zip(keys, range(n), strict=True))
-            if len(self._child_index) != n:
-                self._duplicate(keys, self.path)
+            unique = dict(zip(names, range(n), strict=True))
+            if len(unique) == n:  # every name once: found by name, its parent checked
+                self._name_index = unique
+            else:
+                keys = list(zip(self.parents.tolist(), names, strict=True))
+                self._child_index = dict(zip(keys, range(n), strict=True))
+                if len(self._child_index) != n:
+                    self._duplicate(keys, self.path)
         self._children: tuple[NDArray[np.int64], NDArray[np.int64]] | None = None
         self._local_cache: dict[Any, Array] = {}
         self._world_cache: dict[Any, Array] = {}

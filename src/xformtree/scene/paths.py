@@ -138,7 +138,7 @@ class ScenePaths:
 
     Needs ``parents`` (N,), and either ``_path_list`` (every path) or ``_names`` (paths
     joined up the parent chain on demand, for deep scenes), ``_index`` /
-    ``_child_index`` lookups, and ``_get_plan()`` (frames in parent-first order).
+    ``_child_index`` (or, names all distinct, ``_name_index``) lookups, and ``_get_plan()`` (frames in parent-first order).
     """
 
     parents: NDArray[np.int64]
@@ -147,6 +147,7 @@ class ScenePaths:
     _parent_list: list[int] | None
     _index: dict[str, int] | None
     _child_index: dict[tuple[int, str], int] | None
+    _name_index: dict[str, int] | None
     _children: tuple[NDArray[np.int64], NDArray[np.int64]] | None
 
     def __len__(self) -> int:
@@ -231,6 +232,8 @@ class ScenePaths:
 
     def _index_by_names(self, path: str) -> int | None:
         """The frame at ``path`` found segment by segment ((parent, name) lookups)."""
+        if self._name_index is not None:
+            return self._index_by_unique_names(path, self._name_index)
         assert self._child_index is not None
         get = self._child_index.get
         i: int | None = -1
@@ -238,6 +241,18 @@ class ScenePaths:
             i = get((i, seg))  # type: ignore[arg-type]
             if i is None:
                 return None
+        return None if i == -1 else i
+
+    def _index_by_unique_names(self, path: str, by_name: dict[str, int]) -> int | None:
+        """As ``_index_by_names`` when every name is used once: each segment's frame by
+        its name, then its parent checked."""
+        parents = self.parents
+        i = -1
+        for seg in path[1:].split("/"):
+            j = by_name.get(seg)
+            if j is None or parents[j] != i:
+                return None
+            i = j
         return None if i == -1 else i
 
     def _suggest(self, path: str) -> str:
