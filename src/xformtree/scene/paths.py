@@ -138,7 +138,8 @@ class ScenePaths:
 
     Needs ``parents`` (N,), and either ``_path_list`` (every path) or ``_names`` (paths
     joined up the parent chain on demand, for deep scenes), ``_index`` /
-    ``_child_index`` (or, names all distinct, ``_name_index``) lookups, and ``_get_plan()`` (frames in parent-first order).
+    ``_child_index`` (or, names all distinct, ``_name_index``) lookups, and
+    ``_get_plan()`` (frames in parent-first order).
     """
 
     parents: NDArray[np.int64]
