@@ -8,8 +8,8 @@ Timed, per configuration (the pose of ``tool0`` for N random configurations):
 - ``xft --joints-stream`` end to end: a header and N rows of degrees piped through
                          ``xft world ROBOT tool0 --joints-stream`` (start-up, parsing,
                          kinematics and output included), ``--format csv`` (full
-                         precision: Python's shortest repr of 12 numbers a row is most of
-                         the time) and ``--format text`` (6 decimals)
+                         precision: Python's shortest repr of 12 numbers a row, written a
+                         block at a time) and ``--format text`` (6 decimals)
 - ``matmul chain``      the floor: the stacked (N, 4, 4) factors of the chain (the joint
                          motions and the constant origins between them, prebuilt)
                          multiplied with ``np.matmul`` one after the other: what one
