@@ -43,3 +43,15 @@ def test_repr_rows_shape() -> None:
     with pytest.raises(ValueError):
         fmt.repr_rows(np.empty((2, 0)))
     assert fmt.repr_rows(np.array([[-0.0, 2.0]])) == ["0.0,2.0"]
+
+
+def test_csv_block_lines() -> None:
+    v = _values()
+    v = v[: len(v) // 4 * 4].reshape(-1, 4)
+    want = "".join("p," + ",".join(repr(float(x) + 0.0) for x in r) + ",1\n" for r in v.tolist())
+    assert fmt.csv_block(v, "p,", ",1") == want  # odd values in the block
+    plain = v[(np.abs(v) >= 1e-3).all(axis=1) & (np.abs(v) < 1e15).all(axis=1)]
+    assert len(plain) > 100
+    want = "".join("p," + ",".join(repr(float(x)) for x in r) + ",1\n" for r in plain.tolist())
+    assert fmt.csv_block(plain, "p,", ",1") == want  # none: the replaced-brackets path
+    assert fmt.csv_block(np.empty((0, 4))) == ""

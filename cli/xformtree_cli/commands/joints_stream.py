@@ -27,6 +27,7 @@ __all__ = ["stream_poses"]
 
 _STDIN = "<stdin>"
 _SPLIT = re.compile(r"[\s,]+")
+_AFFINE_ROW = ",0.0,0.0,0.0,1.0"  # csv: the last row of an affine matrix, as text
 
 
 class _Rest:
@@ -78,8 +79,7 @@ def _template(fmt: str, path: str, usd_layout: bool) -> str:
     ``%s`` per matrix row written so."""
     esc = path.replace("%", "%%")  # a literal in the template
     if fmt == "csv":
-        tail = "" if usd_layout else ",0.0,0.0,0.0,1.0"
-        return esc + ",%s" + tail + "\n"
+        return esc + ",%s" + ("" if usd_layout else _AFFINE_ROW) + "\n"
     if fmt == "json":
         rows = ["[%s]"] * 4
         if not usd_layout:
@@ -183,6 +183,9 @@ def _emit(
         rows = _format.repr_rows(flat.reshape(-1, 4), ", ")
         values[:, :, 1:] = np.array(rows, dtype=object).reshape(n, k, m)
         return (template * n) % tuple(values.ravel().tolist())
+    if k == 1:  # one link: no template, its lines are the block's rows
+        suffix = "" if usd_layout else _AFFINE_ROW
+        return _format.csv_block(flat.reshape(n, width), links[0] + ",", suffix)
     return (template * n) % tuple(_format.repr_rows(flat.reshape(-1, width)))
 
 

@@ -22,6 +22,7 @@ import numpy as np
 
 __all__ = [
     "BIG",
+    "csv_block",
     "csv_header",
     "csv_rows",
     "format_number",
@@ -187,6 +188,24 @@ def repr_rows(values: np.ndarray, sep: str = ",") -> list[str]:
     return rows
 
 
+def csv_block(values: np.ndarray, prefix: str = "", suffix: str = "") -> str:
+    """Rows ``(n, w)`` as lines ``prefix`` + the row's numbers (``repr``, comma-separated)
+    + ``suffix``: with no value ``repr`` writes with an exponent, orjson's text of the
+    whole block with its brackets replaced, else :func:`repr_rows` joined."""
+    import orjson
+
+    v = np.ascontiguousarray(_clean(values))
+    if v.shape[0] == 0:
+        return ""
+    if v.ndim != 2 or v.shape[1] == 0:
+        raise ValueError(f"expected rows (n, w) with w > 0, got {v.shape}")
+    joint = suffix + "\n" + prefix
+    if _odd(v).any():
+        return prefix + joint.join(repr_rows(v)) + suffix + "\n"
+    text = orjson.dumps(v, option=orjson.OPT_SERIALIZE_NUMPY)[2:-2].decode()
+    return prefix + text.replace("],[", joint) + suffix + "\n"
+
+
 def repr_tokens(values: np.ndarray) -> list[str]:
     """Every value of ``values`` (flattened, -0.0 as 0.0) as ``repr(float(x))`` writes it
     (see :func:`repr_rows`)."""
@@ -209,10 +228,7 @@ def _repeat(values: np.ndarray, row_template: str) -> str:
 
 def csv_rows(values: np.ndarray) -> str:
     """Rows ``(n, w)`` as csv lines at full precision (shortest round-trip repr)."""
-    v = np.atleast_2d(values)
-    if v.shape[0] == 0:
-        return ""
-    return "\n".join(repr_rows(v)) + "\n"
+    return csv_block(np.atleast_2d(values))
 
 
 def _nested_template(shape: tuple[int, ...]) -> str:
