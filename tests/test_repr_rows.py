@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -55,3 +57,37 @@ def test_csv_block_lines() -> None:
     want = "".join("p," + ",".join(repr(float(x)) for x in r) + ",1\n" for r in plain.tolist())
     assert fmt.csv_block(plain, "p,", ",1") == want  # none: the replaced-brackets path
     assert fmt.csv_block(np.empty((0, 4))) == ""
+
+
+@pytest.mark.parametrize("form", ["csv", "json"])
+@pytest.mark.parametrize("usd", [False, True], ids=["rows", "usd-layout"])
+def test_one_link_stream_numbers_are_shortest_reprs(form, usd):
+    from test_urdf_cli import ARM, TOOL, HandChain, xft
+
+    rng = np.random.default_rng(11)
+    deg = rng.uniform(-100, 100, (200, 2))
+    deg[:20] = 0.0  # axis-aligned poses: exact zeros, tiny values written with exponents
+    lines = ["elbow shoulder_pan", *(f"{a!r} {b!r}" for a, b in deg.tolist())]
+    args = ["--usd-layout"] if usd else []
+    res = xft("world", ARM, "tool0", "--joints-stream", "--format", form, *args,
+              stdin="\n".join(lines) + "\n")  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    out = res.stdout.splitlines()
+    if form == "csv":
+        rows = [r.split(",") for r in out[1:]]
+        assert {r[0] for r in rows} == {TOOL}
+        tokens = [t for r in rows for t in r[1:]]
+        got = np.array([[float(t) for t in r[1:]] for r in rows])
+    else:
+        docs = [json.loads(r) for r in out]
+        assert [d["row"] for d in docs] == list(range(1, 201))
+        tokens = [t for r in out for t in r.split('"matrix": ')[1].strip("[]}").replace("[", "")
+                  .replace("]", "").split(", ")]  # fmt: skip
+        got = np.array([np.ravel(d["matrix"]) for d in docs])
+    assert all(repr(float(t)) == t for t in tokens)  # each number as repr writes it
+    assert len(got) == 200
+    hand = HandChain(ARM)
+    for k in range(0, 200, 13):
+        cfg = {"elbow": np.radians(deg[k, 0]), "shoulder_pan": np.radians(deg[k, 1])}
+        want = hand.world("tool0", cfg)
+        np.testing.assert_allclose(got[k], (want.T if usd else want).ravel(), atol=1e-9)
