@@ -26,6 +26,16 @@ run xft explain samples/robot_arm.yaml /base/shoulder/elbow/gripper
 run "xft check samples/check_me.yaml || true"
 
 echo
+echo "== glTF and URDF are scenes too: an animated crane (seconds), a posed robot arm =="
+run xft tree samples/crane.gltf --time 5
+run xft world samples/crane.gltf /crane/tower/jib --time 5 --precision 4
+run xft world samples/arm6.urdf "'/**/forearm_link'" --joint shoulder_pan=90,shoulder_lift=45 --precision 3
+run "printf 'shoulder_pan,elbow\\n0,0\\n90,-45\\n' | xft world samples/arm6.urdf tool0 --joints-stream --precision 3"
+run xft apply samples/arm6.urdf -o out/arm6.glb --merge --joint shoulder_lift=30 --overwrite
+run xft convert samples/crane.gltf out/crane.usda --time 5 --overwrite
+run xft world out/crane.usda /crane/tower/jib --precision 4
+
+echo
 echo "== Baking the robot arm's meshes into one file, and the scene into USD =="
 run xft apply samples/robot_arm.yaml -o out/ --merge --to glb --overwrite
 run xft convert samples/robot_arm.yaml out/robot_arm.usda --overwrite
