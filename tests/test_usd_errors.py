@@ -96,16 +96,17 @@ def test_parse_error_names_usds_file_line_col(tmp_path):
     assert res.stderr.startswith(f"xformtree: error: {file}:9:1: parse error"), res.stderr
 
 
-def test_sublayer_that_fails_to_parse_is_an_error_at_its_line(tmp_path):
+def test_sublayer_that_fails_to_parse_is_a_finding_at_its_line(tmp_path):
     bad = write(tmp_path / "bad.usda", '#usda 1.0\ndef Xform "B" {\n    double x = \n}\n')
     root = write(tmp_path / "root.usda", "#usda 1.0\n(\n    subLayers = [@bad.usda@]\n)\n")
-    with pytest.raises(XformtreeError) as info:
-        load_usd_scene(root)
+    scene = load_usd_scene(root)  # USD composes the stage without it, and so do we
+    assert len(scene) == len(list(Usd.Stage.Open(str(root)).Traverse())) == 0
     # USD's parser reports line 3, where the value after `double x =` is missing
-    assert info.value.file == str(bad) and info.value.line == 3
+    [f] = [f for f in scene.findings if f.code == "unreadable-layer"]
+    assert (f.file, f.line) == (str(bad), 3)
     result = check_scene(root)
-    assert [(f.severity, f.code, f.file, f.line) for f in result] == [
-        ("error", "load", str(bad), 3)
+    assert ("error", "unreadable-layer", str(bad), 3) in [
+        (f.severity, f.code, f.file, f.line) for f in result
     ]
 
 

@@ -55,6 +55,7 @@ ERROR_CODES = frozenset(
         "missing-payload",
         "missing-op-attribute",
         "usd-warning",
+        "unreadable-layer",
     }
 )
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from ...errors import XformtreeError
 from ...scene.model import Finding
 
-__all__ = ["diagnostics", "finding_of", "layer_failure", "tf_error"]
+__all__ = ["diagnostics", "finding_of", "layer_finding", "tf_error"]
 
 
 _NAMESPACE = re.compile(r"pxrInternal_\w+?__pxrReserved__::")
@@ -100,20 +100,28 @@ def finding_of(text: str, file: str) -> Finding:
     return Finding(code, "USD: " + body, frame=frame, file=file)
 
 
-def layer_failure(text: str) -> XformtreeError | None:
-    """A sublayer or referenced layer that exists but fails to parse: USD skips it with a
-    warning; for us it is an error at USD's FILE:LINE:COL."""
+def layer_finding(text: str, file: str) -> Finding | None:
+    """A layer USD could not open or parse (a sublayer, reference or payload: missing, a
+    format without a plugin such as MaterialX ``.mtlx``, a parse error): USD skips it with
+    a warning, and so do we. The finding names the layer (at USD's FILE:LINE:COL for a
+    parse error); None for other warnings."""
     head, sep, reason = text.partition(" -- ")
     if not sep:
         return None
+    frame = None
+    m = _IN_PRIM.match(head)
+    if m:
+        frame = m.group("prim")
     reason = reason.rstrip(" .;").removesuffix("; skipping").rstrip(" .;")
+    what = _IN_PRIM.sub("", head)
     loc = _FILE_LINE.match(reason)
-    what = head.split(" for ", 1)[0] if " for " in head else head
     if loc:
-        return XformtreeError(
-            f"{loc.group('msg').strip()} (a layer of this stage; USD: {_IN_PRIM.sub('', what)})",
+        return Finding(
+            "unreadable-layer",
+            f"{loc.group('msg').strip()} (a layer of this stage, skipped; USD: {what})",
+            frame=frame,
             file=loc.group("file"),
             line=int(loc.group("line")),
             col=int(loc.group("col")),
         )
-    return XformtreeError(f"USD: {_IN_PRIM.sub('', head)}: {reason}")
+    return Finding("unreadable-layer", f"USD: {what}: {reason} (skipped)", frame=frame, file=file)

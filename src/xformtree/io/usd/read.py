@@ -48,8 +48,9 @@ from ...errors import XformtreeError
 from ...scene.model import Finding, Frame, PrototypeInfo, Scene
 from ...transform.ops import Op, _num
 from ..gcpause import gc_paused
-from .diagnostics import diagnostics, finding_of, layer_failure, tf_error
+from .diagnostics import diagnostics, finding_of, layer_finding, tf_error
 from .frames import UsdFrame, UsdPrimMeshSource
+from .layers import StageLayers, read_layers
 from .layout import from_gf
 from .ops import KIND, UsdOp, read_ops, usd_orient_quat, value_text
 
@@ -149,8 +150,6 @@ class UsdScene(Scene):
 def _open_stage(file: str) -> tuple[Any, list[str]]:
     from pxr import Usd
 
-    with open(file, "rb"):  # a missing or unreadable file is an OSError, as for YAML
-        pass
     with diagnostics(file) as diags:
         stage = Usd.Stage.Open(file, Usd.Stage.LoadAll)
     if stage is None:
@@ -421,16 +420,17 @@ def load_usd_scene(path: str | os.PathLike[str]) -> UsdScene:
     docstring). Raises XformtreeError ("FILE: /prim: …", or FILE:LINE:COL for a parse
     error) for what USD cannot compose; what USD only warns about is in ``findings``."""
     file = os.fspath(path)
+    with open(file, "rb"):  # a missing or unreadable file is an OSError, as for YAML
+        pass
+    layers = read_layers(file)  # before any time query: refuses time rates <= 0
     stage, warnings = _open_stage(file)
-    for text in warnings:
-        err = layer_failure(text)
-        if err is not None:
-            raise err if err.file else XformtreeError(err.message, file=file)
     with gc_paused():
-        return _scene_of(stage, file, warnings)
+        scene = _scene_of(stage, file, warnings, layers)
+    scene._layers = layers
+    return scene
 
 
-def _scene_of(stage: Any, file: str, warnings: list[str]) -> UsdScene:
+def _scene_of(stage: Any, file: str, warnings: list[str], layers: StageLayers) -> UsdScene:
     try:
         with diagnostics(file) as diags:
             paths, parents, prims, types, mats, resets = _traverse(stage)
@@ -445,8 +445,9 @@ def _scene_of(stage: Any, file: str, warnings: list[str]) -> UsdScene:
     for text in warnings:
         if text not in seen:
             seen.add(text)
-            findings.append(finding_of(text, file))
+            findings.append(layer_finding(text, file) or finding_of(text, file))
     findings += found
+    findings += layers.metric_findings()
     reset = np.asarray(resets, dtype=bool)
     parent_arr = np.asarray(parents, dtype=np.int64)
     compose = np.where(reset, -1, parent_arr) if reset.any() else None
