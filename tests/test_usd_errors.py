@@ -120,22 +120,23 @@ def test_missing_file_is_an_error(tmp_path):
 # --- ops USD cannot compute ------------------------------------------------------------------
 
 
-def test_non_invertible_invert_op_names_file_and_prim(tmp_path):
+def test_non_invertible_invert_op_is_an_error_for_that_prim(tmp_path):
     file = write(
         tmp_path / "inv.usda",
         HEADER + 'def Xform "A"\n{\n    def Xform "B"\n    {\n'
         "        float3 xformOp:scale = (0, 1, 1)\n"
         '        uniform token[] xformOpOrder = ["!invert!xformOp:scale"]\n    }\n}\n',
     )
-    with pytest.raises(XformtreeError) as info:
-        load_usd_scene(file)
-    assert (info.value.file, info.value.prim) == (str(file), "/A/B")
-    assert "!invert!xformOp:scale" in info.value.message and "singular" in info.value.message
-    res = xft("world", str(file))
+    scene = load_usd_scene(file)  # the other prims are read
+    [(i, message)] = scene.frame_errors().items()
+    assert scene.path(i) == "/A/B"
+    assert "!invert!xformOp:scale" in message and "singular" in message
+    res = xft("world", str(file), "--format", "json")
     assert res.returncode == 1
-    assert res.stderr.startswith(f"xformtree: error: {file}: /A/B: !invert!xformOp:scale")
-    [finding] = check_scene(file)
-    assert (finding.severity, finding.frame) == ("error", "/A/B")
+    assert [f["path"] for f in json.loads(res.stdout)["frames"]] == ["/A"]
+    assert res.stderr.startswith(f"xformtree: error: {file}: 1 prim whose local"), res.stderr
+    assert "/A/B: !invert!xformOp:scale" in res.stderr
+    assert any(f.severity == "error" and f.frame == "/A/B" for f in check_scene(file))
 
 
 def test_non_invertible_transform_op(tmp_path):
@@ -146,10 +147,8 @@ def test_non_invertible_transform_op(tmp_path):
         "(0, 0, 0, 1) )\n"
         '    uniform token[] xformOpOrder = ["!invert!xformOp:transform"]\n}\n',
     )
-    with pytest.raises(XformtreeError) as info:
-        load_usd_scene(file)
-    assert (info.value.file, info.value.prim) == (str(file), "/M")
-    assert "invert" in info.value.message.lower()
+    [(i, message)] = load_usd_scene(file).frame_errors().items()
+    assert i == 0 and "invert" in message.lower()
 
 
 def test_invert_singular_only_at_some_time(tmp_path):
@@ -164,9 +163,9 @@ def test_invert_singular_only_at_some_time(tmp_path):
     scene = load_usd_scene(file)
     np.testing.assert_allclose(scene.world(), usd_worlds(file, ["/A"]))
     np.testing.assert_allclose(scene.world(5.0), usd_worlds(file, ["/A"], 5.0))
-    with pytest.raises(XformtreeError) as info:
-        scene.world(10.0)
-    assert info.value.prim == "/A" and "10" in info.value.message
+    assert scene.frame_errors() == scene.frame_errors(5.0) == {}
+    [message] = scene.frame_errors(10.0).values()
+    assert "singular" in message and "(0, 1, 1)" in message
 
 
 def test_invalid_op_type_names_the_prim(tmp_path):

@@ -144,3 +144,129 @@ def test_check_reports_the_unreadable_layer_as_an_error(mtlx_stage):
     assert res.returncode == 1
     [line] = [ln for ln in res.stdout.splitlines() if ": error: " in ln]
     assert "red.mtlx" in line and "/World/Looks" in line
+
+
+# --- projective matrices ------------------------------------------------------------------
+
+REAL = Path(__file__).resolve().parent / "data" / "usd" / "real"
+WEIRD = (
+    REAL / "usd-wg/assets/test_assets/schemaTests/usdGeom/transforms/weird_matrix_transform.usda"
+)
+
+CUBE = (
+    '        def Mesh "cube"\n        {\n'
+    "            int[] faceVertexCounts = [3]\n"
+    "            int[] faceVertexIndices = [0, 1, 2]\n"
+    "            point3f[] points = [(0, 0, 0), (1, 0, 0), (0, 1, 0)]\n        }\n"
+)
+
+
+@pytest.fixture
+def projective_stage(tmp_path) -> Path:
+    """/P: a transform op Gf.Matrix4d(2.0) (a legal homogeneous 2·I), a child below it;
+    /Q: an ordinary translate with a mesh."""
+    return write(
+        tmp_path / "proj.usda",
+        HEADER + 'def Xform "P"\n{\n'
+        "    matrix4d xformOp:transform = ( (2, 0, 0, 0), (0, 2, 0, 0), (0, 0, 2, 0), "
+        "(0, 0, 0, 2) )\n"
+        '    uniform token[] xformOpOrder = ["xformOp:transform"]\n'
+        '    def Xform "C"\n    {\n'
+        "        double3 xformOp:translate = (1, 2, 3)\n"
+        '        uniform token[] xformOpOrder = ["xformOp:translate"]\n' + CUBE + "    }\n}\n"
+        'def Xform "Q"\n{\n'
+        "    double3 xformOp:translate = (0, 0, 7)\n"
+        '    uniform token[] xformOpOrder = ["xformOp:translate"]\n'
+        '    def Xform "M"\n    {\n' + CUBE + "    }\n}\n",
+    )
+
+
+@pytest.mark.parametrize("which", ["hand", "weird"])
+def test_projective_worlds_are_xformcaches_with_a_warning(projective_stage, which):
+    file = projective_stage if which == "hand" else WEIRD
+    stage = Usd.Stage.Open(str(file))
+    paths = [str(p.GetPath()) for p in stage.Traverse() if p.IsA(UsdGeom.Xformable)]
+    res = xft("world", str(file), "--format", "json")
+    got = json_worlds(res)
+    np.testing.assert_allclose(
+        np.array([got[p] for p in paths]), cache_worlds(file, paths), rtol=0, atol=1e-12
+    )
+    proj = "/P" if which == "hand" else "/World/mesh"
+    assert f"{proj}: local matrix is projective" in res.stderr, res.stderr
+    if which == "weird":  # USD's row (13, 14, 15, 1) is our last column; its column ours row
+        np.testing.assert_array_equal(got[proj][3], [4, 8, 12, 1])
+    tree = xft("tree", str(file), "--world", "--format", "json")
+    assert tree.returncode == 0, tree.stderr
+
+
+def test_projective_relative_is_the_full_inverse(projective_stage):
+    res = xft("relative", str(projective_stage), "/Q", "/P/C", "--format", "json")
+    assert res.returncode == 0, res.stderr
+    w_c, w_q = cache_worlds(projective_stage, ["/P/C", "/Q"])
+    np.testing.assert_allclose(
+        json.loads(res.stdout)["matrix"], np.linalg.inv(w_c) @ w_q, atol=1e-12
+    )
+
+
+def test_points_refuse_a_projective_frame_naming_the_prim(projective_stage):
+    proc = subprocess.run(
+        [str(XFT), "points", str(projective_stage), "--from", "/P/C", "--to", "/Q"],
+        input="1 2 3\n",
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 1 and proc.stdout == ""
+    assert proc.stderr.splitlines()[-1].startswith(
+        f"xformtree: error: {projective_stage}: /P: its local matrix is projective"
+    ), proc.stderr
+    ok = subprocess.run(
+        [str(XFT), "points", str(projective_stage), "--from", "/Q/M", "--to", "/"],
+        input="1 2 3\n",
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    rows = [ln for ln in ok.stdout.splitlines() if not ln.startswith("#")]
+    assert ok.returncode == 0 and [float(x) for x in rows[-1].split()] == [1, 2, 10]
+
+
+def test_apply_refuses_a_projective_frame_naming_the_prim(projective_stage, tmp_path):
+    res = xft("apply", str(projective_stage), "-o", str(tmp_path / "out"))
+    assert res.returncode == 1
+    assert "/P/C/cube" in res.stderr and "projective" in res.stderr and "(from /P" in res.stderr
+
+
+# --- prims whose local cannot be computed ---------------------------------------------------
+
+SINGULAR = HEADER + (
+    'def Xform "Bad"\n{\n'
+    "    float3 xformOp:scale.timeSamples = { 0: (1, 1, 1), 1: (0, 1, 1) }\n"
+    '    uniform token[] xformOpOrder = ["!invert!xformOp:scale"]\n'
+    '    def Xform "Child"\n    {\n'
+    "        double3 xformOp:translate = (1, 0, 0)\n"
+    '        uniform token[] xformOpOrder = ["xformOp:translate"]\n    }\n}\n'
+    'def Xform "Other"\n{\n'
+    "    double3 xformOp:translate.timeSamples = { 0: (0, 0, 0), 1: (5, 0, 0) }\n"
+    '    uniform token[] xformOpOrder = ["xformOp:translate"]\n}\n'
+)
+
+
+def test_singular_invert_at_a_time_fails_that_prim_only(tmp_path):
+    file = write(tmp_path / "singular.usda", SINGULAR)
+    res = xft("world", str(file), "/Other", "--time", "1", "--format", "json")
+    assert res.returncode == 1
+    got = json_worlds(subprocess.CompletedProcess(res.args, 0, res.stdout, ""))
+    np.testing.assert_allclose(got["/Other"], cache_worlds(file, ["/Other"], 1.0)[0])
+    np.testing.assert_allclose(got["/Other"][:3, 3], [5, 0, 0])  # by hand
+    assert "/Bad: !invert!xformOp:scale" in res.stderr and "singular" in res.stderr
+    every = xft("world", str(file), "--time", "1", "--format", "json")
+    assert every.returncode == 1
+    assert [f["path"] for f in json.loads(every.stdout)["frames"]] == ["/Other"]
+    # at time 0.5 every prim computes: XformCache's worlds, exit 0
+    half = json_worlds(xft("world", str(file), "--time", "0.5", "--format", "json"))
+    paths = ["/Bad", "/Bad/Child", "/Other"]
+    np.testing.assert_allclose(
+        np.array([half[p] for p in paths]), cache_worlds(file, paths, 0.5), atol=1e-12
+    )
+    assert xft("check", str(file), "--time", "1").returncode == 1

@@ -404,13 +404,15 @@ def load_scene(path: str) -> Any:
     around (missing mesh files; USD's missing sublayers, references, op attributes…)
     reported as warnings: commands that need no geometry carry on with USD's result."""
     from xformtree import load
-    from xformtree.scene.check import ERROR_CODES
+    from xformtree.scene.check import SHOWN_CODES
 
     from .errors import warn
 
     scene = load(path)
     for finding in scene.findings:
-        if finding.code in ERROR_CODES:
+        if finding.code in SHOWN_CODES:
             where = finding.location()
+            if finding.frame and finding.file and finding.line is None:
+                where += f": {finding.frame}"  # a stage file and a prim path
             warn(f"{where}: {finding.message}" if where else finding.message)
     return scene

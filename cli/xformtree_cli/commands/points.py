@@ -102,8 +102,7 @@ def points(
     printf '0 0 0\\n1 0 0\\n' | xft points samples/robot_arm.yaml --from /base/shoulder
     xft points scene.yaml --from /a --to /b --normals --input normals.txt --format csv
     """
-    from xformtree.jobs.points import iter_transformed_rows
-    from xformtree.scene.queries import relative_matrix
+    from xformtree.jobs.points import frame_change, iter_transformed_rows
     from xformtree.scene.report import time_info
 
     from ..render.scene import time_text
@@ -112,7 +111,7 @@ def points(
         raise click.UsageError("give --vectors or --normals, not both", ctx=ctx)
     kind = "vectors" if vectors else "normals" if normals else "points"
     sc = load_scene(scene)
-    a2b = relative_matrix(sc, from_path, to_path, time)
+    a2b = frame_change(sc, from_path, to_path, time)
     conv = {
         "vectors": "column",
         "kind": kind,

@@ -78,8 +78,9 @@ def world(
         return stream_poses(scene, patterns, fmt, precision, usd_layout)
     from xformtree.scene.report import world_report
 
+    sc = load_scene(scene)
     report = world_report(
-        load_scene(scene),
+        sc,
         patterns,
         time=time,
         relative_to=relative_to,
@@ -89,3 +90,13 @@ def world(
     if report.decomposition is not None:
         warn_decomposition(report.decomposition, report.paths, report.finite)
     write(render_world(report, fmt, precision, usd_layout))
+    if report.failed:
+        from xformtree.errors import XformtreeError
+
+        listed = "; ".join(f"{path}: {why}" for path, why in report.failed)
+        n = len(report.failed)
+        raise XformtreeError(
+            f"{n} prim{'s' if n > 1 else ''} whose local matrix cannot be computed (left out "
+            f"with what is below): {listed}",
+            file=sc.source,
+        )

@@ -202,7 +202,7 @@ def apply_scene(
     mats = None
     if not keep_hierarchy:
         mats = _bake_matrices(scene, time, frame)
-        _check_bakeable(scene, with_mesh, mats)
+        _check_bakeable(scene, with_mesh, mats, time)
     opts = atomic.WriteOptions(overwrite=overwrite, fsync=fsync, sync_folder=False)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", XformtreeWarning)

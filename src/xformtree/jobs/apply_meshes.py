@@ -127,10 +127,25 @@ def _to_frame(scene: Scene, world: Array, frame: str) -> Array:
         ) from None
 
 
-def _check_bakeable(scene: Scene, indices: Sequence[int], mats: Array) -> None:
+def _check_bakeable(
+    scene: Scene, indices: Sequence[int], mats: Array, time: float | None = None
+) -> None:
     """Before anything is written: every matrix a mesh is baked with must be invertible
-    (normals and winding need the inverse); XformtreeError located at the first that is not."""
+    (normals and winding need the inverse) and affine; XformtreeError located at the first
+    that is not."""
     idx = np.asarray(indices, dtype=np.int64)
+    proj = np.flatnonzero((mats[idx, 3, :] != (0.0, 0.0, 0.0, 1.0)).any(axis=1))
+    if proj.size:
+        i = int(idx[proj[0]])
+        src = scene.projective_source(i, time)
+        more = f" (and {proj.size - 1} more)" if proj.size > 1 else ""
+        cause = "" if src is None or src == i else f" (from {scene.path(src)}'s local)"
+        raise _frame_error(
+            scene,
+            scene.frames[i],
+            f"the matrix its meshes are baked with is projective{cause}{more}: "
+            "meshes can only be baked with affine matrices (last row 0 0 0 1)",
+        )
     bad = np.flatnonzero(affine.singular(mats[idx, :3, :3]))
     if bad.size:
         frame = scene.frames[int(idx[bad[0]])]

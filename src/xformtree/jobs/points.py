@@ -14,20 +14,47 @@ every good row before it is yielded first, then the error names ``NAME:LINE``.
 from __future__ import annotations
 
 from collections.abc import Iterator
-from typing import BinaryIO
+from typing import TYPE_CHECKING, BinaryIO
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..errors import XformtreeError
 from ..io.textrows import iter_row_chunks
 from ..transform.affine import check_affine, normal_matrix
 
-__all__ = ["KINDS", "RowTransform", "iter_transformed_rows"]
+if TYPE_CHECKING:
+    from ..scene.model import Scene
+
+__all__ = ["KINDS", "RowTransform", "frame_change", "iter_transformed_rows"]
 
 Array = NDArray[np.float64]
 
 #: What the rows are: points (w = 1), vectors (directions, w = 0), normals.
 KINDS = ("points", "vectors", "normals")
+
+
+def frame_change(scene: Scene, from_path: str, to_path: str, time: float | None = None) -> Array:
+    """``W_TO⁻¹·W_FROM`` (see :func:`xformtree.scene.queries.relative_matrix`), refused
+    with an error naming the prim when a projective local (USD's transform ops allow one)
+    makes it projective: rows are transformed by affine matrices only."""
+    from ..scene.queries import relative_matrix
+
+    a2b = relative_matrix(scene, from_path, to_path, time)
+    if not (a2b[3] != (0.0, 0.0, 0.0, 1.0)).any():
+        return a2b
+    for path in (from_path, to_path):
+        src = scene.projective_source(scene.index(path), time)
+        if src is not None:
+            raise XformtreeError(
+                "its local matrix is projective (last row "
+                f"{' '.join(f'{x:g}' for x in scene.local(time)[src, 3])}), so the frame change "
+                f"from {from_path} to {to_path} is too: rows are transformed by affine matrices "
+                "only",
+                file=scene.source,
+                prim=scene.path(src),
+            )
+    raise XformtreeError(f"the frame change from {from_path} to {to_path} is not affine")
 
 
 class RowTransform:

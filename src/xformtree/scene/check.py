@@ -58,6 +58,9 @@ ERROR_CODES = frozenset(
         "unreadable-layer",
     }
 )
+#: Scene.findings codes that commands print as warnings too (legal, but a command's output
+#: may surprise without them).
+SHOWN_CODES = ERROR_CODES | {"projective-matrix"}
 
 
 def _finding(

@@ -38,6 +38,8 @@ class SceneMatrices:
     _keyed: NDArray[np.int64]
     _tracks: TrackSet
     _dynamic: Callable[[float], tuple[ArrayLike, ArrayLike]] | None
+    projective: NDArray[np.bool_]
+    compose_parents: NDArray[np.int64]
     _plan: ComposePlan | None
     _compose_plan: ComposePlan | None
     _local_cache: dict[Any, Array]
@@ -124,19 +126,54 @@ class SceneMatrices:
             )
         if len(idx) == 0:
             return
+        checked = ~self.projective[idx]
         try:
-            affine.check_affine(m, "local matrix")
+            if checked.all():
+                affine.check_affine(m, "local matrix")
+            elif checked.any():
+                try:
+                    affine.check_affine(m[checked], "local matrix")
+                except XformtreeError as e:
+                    if e.index is not None:
+                        e.index = int(np.flatnonzero(checked)[e.index])
+                    raise
         except XformtreeError as e:
             where = "" if e.index is None else f"frame {self.path(int(idx[e.index]))}: "
             raise XformtreeError(f"{where}{e.message} at time {time:g}") from e
         local[idx] = m
+
+    def frame_errors(self, time: float | None = None) -> dict[int, str]:
+        """Frames whose local matrix cannot be computed at ``time`` (their locals, and the
+        worlds at and below them, are NaN), each with why. Readers that allow it (USD: a
+        singular ``!invert!`` op) override this; empty by default."""
+        return {}
+
+    def projective_source(self, index: int, time: float | None = None) -> int | None:
+        """The topmost frame at or above ``index`` (along the compose parents) whose local
+        is projective (last row not ``0 0 0 1``), else None: what makes a world matrix
+        projective, for errors of commands that need affine matrices."""
+        if not self.projective.any():
+            return None
+        local = self.local(time)
+        found = None
+        i = index
+        while i >= 0:
+            if (local[i, 3] != (0.0, 0.0, 0.0, 1.0)).any():
+                found = i
+            i = int(self.compose_parents[i])
+        return found
 
     def world(self, time: float | None = None) -> Array:
         """(N, 4, 4) world matrices at ``time``, composed down the tree; cached, read-only."""
         key = self._key(time)
         got = self._world_cache.get(key)
         if got is None:
-            w = self._get_compose_plan().world(self.local(time), check=False)
+            local = self.local(time)
+            if self.projective.any():  # NaN locals compose to NaN worlds, quietly
+                with np.errstate(invalid="ignore", over="ignore"):
+                    w = self._get_compose_plan().world(local, check=False)
+            else:
+                w = self._get_compose_plan().world(local, check=False)
             got = self._remember(self._world_cache, key, w)
         return got
 

@@ -171,6 +171,10 @@ class Scene(SceneMatrices, ScenePaths):
       times only; its rows replace the static locals at that time (``time=None`` keeps the
       static locals: for USD, the default time code).
     - ``time_range``: (first, last) reported by ``time_range`` when there are no keyframes.
+    - ``projective`` (N,) bool: frames whose locals the reader computed itself and that may
+      be projective (last row not ``0 0 0 1``, as USD's transform ops allow) or NaN (a
+      local that cannot be computed at a time: ``frame_errors`` says why). Other frames'
+      locals are checked finite and affine.
     """
 
     format: str = ""
@@ -246,6 +250,7 @@ class Scene(SceneMatrices, ScenePaths):
         dynamic: DynamicLocals | None = None,
         time_range: tuple[float, float] | None = None,
         names: list[str] | None = None,
+        projective: ArrayLike | None = None,
         **meta: Any,
     ) -> None:
         # Paths are kept either as given (``paths``) or as names (``names``, paths=None),
@@ -274,12 +279,21 @@ class Scene(SceneMatrices, ScenePaths):
         self._tracks = TrackSet(tracks)
         if len(self._keyed):
             local[self._keyed] = np.eye(4)
+        free = np.zeros(n, dtype=bool) if projective is None else np.array(projective, bool)
+        if free.shape != (n,):
+            raise XformtreeError(f"expected `projective` of shape ({n},), got {free.shape}")
+        free.flags.writeable = False
+        self.projective = free
+        checked = np.flatnonzero(~free) if free.any() else None
         if n:
             try:
-                affine.check_affine(local, "static local matrix")
+                affine.check_affine(
+                    local if checked is None else local[checked], "static local matrix"
+                )
             except XformtreeError as e:
-                where = "" if e.index is None else f"frame {self.path(e.index)}: "
-                raise XformtreeError(where + e.message, index=e.index) from e
+                i = e.index if e.index is None or checked is None else int(checked[e.index])
+                where = "" if i is None else f"frame {self.path(i)}: "
+                raise XformtreeError(where + e.message, index=i) from e
         local.flags.writeable = False
         self._static = local
         self._plan: ComposePlan | None = None

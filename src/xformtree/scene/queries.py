@@ -73,6 +73,8 @@ def _world_to(scene: Scene, path: str, time: float | None) -> Array:
             f"frame {path} has a singular world matrix (a zero scale on it or above it): "
             "coordinates cannot be expressed in it"
         )
+    if (w[3] != (0.0, 0.0, 0.0, 1.0)).any():  # projective (USD allows it): the full inverse
+        return np.linalg.inv(w)
     return invert(w)
 
 
@@ -145,11 +147,13 @@ class Decomposed:
 def decompose_matrices(
     mats: Array, seq: str | EulerSeq = "xyz", *, extrinsic: bool | None = None
 ) -> Decomposed:
-    """Decompose a (N, 4, 4) stack of affine matrices (see :class:`Decomposed`)."""
+    """Decompose a (N, 4, 4) stack of affine matrices (see :class:`Decomposed`); singular,
+    non-finite and projective ones (last row not 0 0 0 1) are not valid."""
     m = np.asarray(mats, dtype=np.float64).reshape(-1, 4, 4)
     sq = seq if isinstance(seq, EulerSeq) else parse_seq(seq, extrinsic)
     n = m.shape[0]
     valid = ~singular_mask(m) & np.isfinite(m).all(axis=(-2, -1))
+    valid &= (m[:, 3, :] == (0.0, 0.0, 0.0, 1.0)).all(axis=1)
     out = {k: np.full((n, w), np.nan) for k, w in (("t", 3), ("q", 4), ("e", 3), ("s", 3))}
     shear = np.full((n, 3), np.nan)
     gimbal = np.zeros(n, dtype=bool)

@@ -67,7 +67,9 @@ class WorldReport:
     """World matrices (or W_F⁻¹·W with ``relative_to``) of the selected frames.
 
     ``finite`` is False where a matrix has a non-finite value (its decomposition is then
-    undefined for that reason, not because it is singular).
+    undefined for that reason, not because it is singular). ``failed``: the frames whose
+    local matrix cannot be computed at the time (``Scene.frame_errors``), as (path,
+    reason); they and the frames below them are left out of ``paths``.
     """
 
     paths: list[str]
@@ -76,6 +78,7 @@ class WorldReport:
     relative_to: str | None
     time: TimeInfo
     finite: NDArray[np.bool_]
+    failed: tuple[tuple[str, str], ...] = ()
 
 
 def world_report(
@@ -91,8 +94,15 @@ def world_report(
     matrices at ``time`` (expressed in ``relative_to`` when given) and, with
     ``decompose``, M = T·R·S·H with Euler angles of sequence ``order`` in degrees."""
     paths, mats = select_world(scene, patterns, time=time, relative_to=relative_to)
+    errors = scene.frame_errors(time)
+    failed: tuple[tuple[str, str], ...] = ()
+    if errors:
+        failed = tuple((scene.path(i), m) for i, m in sorted(errors.items()))
+        roots = tuple(p + "/" for p, _ in failed)
+        keep = [k for k, p in enumerate(paths) if not (p + "/").startswith(roots)]
+        paths, mats = [paths[k] for k in keep], mats[keep]
     dec = decompose_matrices(mats, order) if decompose else None
-    return WorldReport(paths, mats, dec, relative_to, time_info(scene, time), _finite(mats))
+    return WorldReport(paths, mats, dec, relative_to, time_info(scene, time), _finite(mats), failed)
 
 
 @dataclass(frozen=True)

@@ -38,13 +38,14 @@ USD only warns about and composes around (a missing sublayer, reference or paylo
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ...errors import XformtreeError
+from ...errors import XformtreeError, XformtreeWarning
 from ...scene.model import Finding, Frame, PrototypeInfo, Scene
 from ...transform.ops import Op, _num
 from ..gcpause import gc_paused
@@ -124,6 +125,20 @@ class UsdScene(Scene):
                 out[f.instance_of] = PrototypeInfo(len(self.children(i)), False)
         return out
 
+    def frame_errors(self, time: float | None = None) -> dict[int, str]:
+        """Prims whose local matrix USD cannot compute at ``time`` (non-finite: a singular
+        ``!invert!`` op), each with the op that fails."""
+        local = self.local(time)
+        bad = np.flatnonzero(~np.isfinite(local.reshape(len(local), 16)).all(axis=1))
+        out: dict[int, str] = {}
+        for i in bad.tolist():
+            with diagnostics(self.source or "", self._paths[i]):
+                err = _bad_local_error(
+                    self.source or "", self._paths[i], self._prims[i], local[i], time
+                )
+            out[i] = err.message
+        return out
+
     def _reader_files(self) -> list[str]:
         return [layer.realPath for layer in self.stage.GetUsedLayers() if layer.realPath]
 
@@ -173,6 +188,7 @@ def _traverse(
 
     xformable_of = UsdGeom.Xformable
     identity = Gf.Matrix4d(1.0)
+    nan = Gf.Matrix4d(float("nan"))
     it = iter(Usd.PrimRange.PreAndPostVisit(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()))
     post = it.IsPostVisit
     next(it)  # the pseudo-root
@@ -231,7 +247,12 @@ def _traverse(
             prims.append(prim)
             types.append(type_name)
             xf = xformable_of(prim)
-            mats.append(xf.GetLocalTransformation())
+            try:
+                mats.append(xf.GetLocalTransformation())
+            except Tf.ErrorException as e:
+                if "singular" not in str(e):  # an invalid op: the stage is not readable
+                    raise
+                mats.append(nan)  # a singular !invert! op: an error for this prim only
             resets.append(xf.GetResetXformStack())
     except Tf.ErrorException as e:  # an invalid op: name the prim
         raise _PrimError(path, e) from None
@@ -265,12 +286,14 @@ def _type_masks(
     return xf, mesh
 
 
-def _bad_local_error(scene_file: str, path: str, prim: Any, local: Array) -> XformtreeError:
-    """The error for a non-finite or non-affine local: the inverted op that is singular
-    when there is one."""
+def _bad_local_error(
+    scene_file: str, path: str, prim: Any, local: Array, time: float | None = None
+) -> XformtreeError:
+    """The error for a non-finite local: the inverted op that is singular, or the op that
+    is not finite, when there is one."""
     from ...transform import affine
 
-    ops, _ = read_ops(prim, None)
+    ops, _ = read_ops(prim, time)
     for op in ops:
         if not op.contributes:
             continue
@@ -286,28 +309,25 @@ def _bad_local_error(scene_file: str, path: str, prim: Any, local: Array) -> Xfo
                     file=scene_file,
                     prim=path,
                 )
-    if np.isfinite(local).all():
-        row = " ".join(_num(x) for x in local[3])
-        return XformtreeError(
-            f"local matrix is not affine (a transform op with a projective part: last row "
-            f"{row}, expected 0 0 0 1)",
-            file=scene_file,
-            prim=path,
-        )
     return XformtreeError("local matrix is not finite", file=scene_file, prim=path)
 
 
-def _check_locals(file: str, paths: list[str], prims: list[Any], local: Array, when: str) -> None:
+def _projective(local: Array) -> NDArray[np.bool_]:
+    """Frames whose (finite) local has a projective part: last row not 0 0 0 1."""
     if len(local) == 0:
-        return
-    last = local[:, 3, :]
-    bad = ~np.isfinite(local).all(axis=(1, 2)) | (last != (0.0, 0.0, 0.0, 1.0)).any(axis=1)
-    if bad.any():
-        i = int(np.argmax(bad))
-        err = _bad_local_error(file, paths[i], prims[i], local[i])
-        if when:
-            err = XformtreeError(err.message + when, file=err.file, prim=err.prim)
-        raise err
+        return np.zeros(0, dtype=bool)
+    with np.errstate(invalid="ignore"):
+        return (local[:, 3, :] != (0.0, 0.0, 0.0, 1.0)).any(axis=1) & np.isfinite(local).all(
+            axis=(1, 2)
+        )
+
+
+def _projective_text(local: Array) -> str:
+    row = " ".join(_num(x) for x in local[3])
+    return (
+        f"local matrix is projective (last row {row}, not 0 0 0 1): printed as USD computes "
+        "it; meshes and points cannot be transformed by it"
+    )
 
 
 class _Dynamic:
@@ -329,6 +349,7 @@ class _Dynamic:
         self.xformable = xformable
         self.prims = prims
         self.index: NDArray[np.int64] | None = None
+        self.warned: set[int] = set()
 
     def _find(self) -> NDArray[np.int64]:
         from pxr import UsdGeom
@@ -357,8 +378,11 @@ class _Dynamic:
                 try:
                     mats.append(local_of(prim)[0])
                 except Exception as e:
-                    from pxr import Tf
+                    from pxr import Gf, Tf
 
+                    if isinstance(e, Tf.ErrorException) and "singular" in str(e):
+                        mats.append(Gf.Matrix4d(float("nan")))  # an error for this prim only
+                        continue
                     if isinstance(e, Tf.ErrorException):
                         err = tf_error(e, self.file, self.paths[i])
                         raise XformtreeError(
@@ -366,8 +390,16 @@ class _Dynamic:
                         ) from None
                     raise
         local = from_gf(mats)
-        paths = [self.paths[i] for i in idx.tolist()]
-        _check_locals(self.file, paths, prims, local, f" (at time {_num(time)})")
+        for k in np.flatnonzero(_projective(local)).tolist():
+            if k not in self.warned:
+                self.warned.add(k)
+                warnings.warn(
+                    XformtreeWarning(
+                        f"{self.file}: {self.paths[int(idx[k])]}: {_projective_text(local[k])} "
+                        f"(at time {_num(time)})"
+                    ),
+                    stacklevel=2,
+                )
         return idx, local
 
 
@@ -438,8 +470,9 @@ def _scene_of(stage: Any, file: str, warnings: list[str], layers: StageLayers) -
         raise tf_error(e.error, file, e.prim) from None
     warnings = warnings + diags.warnings
     local = from_gf(mats)
-    _check_locals(file, paths, prims, local, "")
     up, mpu, found = _stage_metadata(stage, file)
+    for i in np.flatnonzero(_projective(local)).tolist():
+        found.append(Finding("projective-matrix", _projective_text(local[i]), paths[i], file))
     seen: set[str] = set()
     findings: list[Finding] = []
     for text in warnings:
@@ -462,6 +495,7 @@ def _scene_of(stage: Any, file: str, warnings: list[str], layers: StageLayers) -
         findings=findings,
         compose_parents=compose,
         dynamic=_Dynamic(file, stage, paths, prims, is_xformable),
+        projective=np.ones(len(paths), dtype=bool),  # XformCache's locals, checked here
     )
     scene.stage = stage
     tcps = float(stage.GetTimeCodesPerSecond())
