@@ -270,3 +270,31 @@ def test_singular_invert_at_a_time_fails_that_prim_only(tmp_path):
         np.array([half[p] for p in paths]), cache_worlds(file, paths, 0.5), atol=1e-12
     )
     assert xft("check", str(file), "--time", "1").returncode == 1
+
+
+# --- time ---------------------------------------------------------------------------------
+
+
+def test_tree_json_marks_time_sampled_prims_animated(tmp_path):
+    file = write(tmp_path / "singular.usda", SINGULAR)
+    res = xft("tree", str(file), "--format", "json")
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    stage = Usd.Stage.Open(str(file))
+    for f in doc["frames"]:
+        varying = UsdGeom.Xformable(stage.GetPrimAtPath(f["path"])).TransformMightBeTimeVarying()
+        assert f["keyframed"] is varying, f["path"]
+    assert [f["path"] for f in doc["frames"] if f["keyframed"]] == ["/Bad", "/Other"]
+
+
+def test_time_is_in_the_stages_time_codes(tmp_path):
+    # 12 time codes per second: --time 6 is time code 6 (half a second), not 6 seconds
+    file = write(
+        tmp_path / "tc.usda", SINGULAR.replace("(\n", "(\n    timeCodesPerSecond = 12\n", 1)
+    )
+    res = xft("world", str(file), "/Other", "--time", "0.5")
+    assert res.returncode == 0, res.stderr
+    assert "time code 0.5 (12 per second)" in res.stdout.splitlines()[0]
+    got = json_worlds(xft("world", str(file), "/Other", "--time", "0.5", "--format", "json"))
+    np.testing.assert_allclose(got["/Other"], cache_worlds(file, ["/Other"], 0.5)[0])
+    np.testing.assert_allclose(got["/Other"][0, 3], 2.5)  # by hand: halfway from 0 to 5

@@ -58,7 +58,7 @@ def _json(rep: TreeReport) -> dict[str, Any]:
             "form": f.form,
             "mesh": f.mesh.label if f.mesh else None,
             "instance_of": f.instance_of,
-            "keyframed": f.track is not None,
+            "keyframed": f.animated,
             "local": loc[i],
         }
         if wor is not None:
