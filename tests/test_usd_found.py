@@ -298,3 +298,102 @@ def test_time_is_in_the_stages_time_codes(tmp_path):
     got = json_worlds(xft("world", str(file), "/Other", "--time", "0.5", "--format", "json"))
     np.testing.assert_allclose(got["/Other"], cache_worlds(file, ["/Other"], 0.5)[0])
     np.testing.assert_allclose(got["/Other"][0, 3], 2.5)  # by hand: halfway from 0 to 5
+
+
+# --- variants -----------------------------------------------------------------------------
+
+
+@pytest.fixture
+def variant_stage(tmp_path) -> Path:
+    """/Ball: variant set size (small: scale 1 and a child /Ball/Extra; big: scale 3),
+    selected small; /Ball/Tip: variant set place (up: translate y 1; side: x 1), up."""
+    from pxr import Gf
+
+    file = tmp_path / "var.usda"
+    s = Usd.Stage.CreateNew(str(file))
+    ball = UsdGeom.Xform.Define(s, "/Ball")
+    vs = ball.GetPrim().GetVariantSets().AddVariantSet("size")
+    for name, k in (("small", 1), ("big", 3)):
+        vs.AddVariant(name)
+        vs.SetVariantSelection(name)
+        with vs.GetVariantEditContext():
+            ball.AddScaleOp().Set(Gf.Vec3d(k, k, k))
+            if name == "small":
+                UsdGeom.Xform.Define(s, "/Ball/Extra").AddTranslateOp().Set(Gf.Vec3d(0, 1, 0))
+    vs.SetVariantSelection("small")
+    tip = UsdGeom.Xform.Define(s, "/Ball/Tip")
+    vt = tip.GetPrim().GetVariantSets().AddVariantSet("place")
+    for name, v in (("up", (0, 1, 0)), ("side", (1, 0, 0))):
+        vt.AddVariant(name)
+        vt.SetVariantSelection(name)
+        with vt.GetVariantEditContext():
+            tip.AddTranslateOp().Set(Gf.Vec3d(*v))
+    vt.SetVariantSelection("up")
+    s.Save()
+    return file
+
+
+def selected_worlds(file: Path, selections: dict[str, tuple[str, str]]) -> dict[str, np.ndarray]:
+    """XformCache's worlds with variant selections set through pxr on a session layer."""
+    stage = Usd.Stage.Open(str(file))
+    with Usd.EditContext(stage, stage.GetSessionLayer()):
+        for path, (vset, name) in selections.items():
+            stage.GetPrimAtPath(path).GetVariantSets().GetVariantSet(vset).SetVariantSelection(name)
+    cache = UsdGeom.XformCache()
+    return {
+        str(p.GetPath()): np.array(cache.GetLocalToWorldTransform(p)).T
+        for p in stage.Traverse()
+        if p.IsA(UsdGeom.Xformable)
+    }
+
+
+def test_variant_selections_before_reading(variant_stage):
+    before = variant_stage.read_bytes()
+    res = xft(
+        "world",
+        str(variant_stage),
+        "--variant",
+        "size=big",
+        "--variant",
+        "/Ball/Tip:place=side",
+        "--format",
+        "json",
+    )
+    got = json_worlds(res)
+    want = selected_worlds(
+        variant_stage, {"/Ball": ("size", "big"), "/Ball/Tip": ("place", "side")}
+    )
+    assert sorted(got) == sorted(want) == ["/Ball", "/Ball/Tip"]  # /Ball/Extra is in "small"
+    for p in want:
+        np.testing.assert_allclose(got[p], want[p], atol=1e-12)
+    np.testing.assert_allclose(got["/Ball/Tip"][:3, 3], [3, 0, 0])  # by hand: 3·(1, 0, 0)
+    assert variant_stage.read_bytes() == before  # the file is not changed
+    plain = json_worlds(xft("world", str(variant_stage), "--format", "json"))
+    assert sorted(plain) == ["/Ball", "/Ball/Extra", "/Ball/Tip"]
+
+
+@pytest.mark.parametrize("command", [["tree"], ["check"], ["explain", "/Ball/Tip"]])
+def test_every_scene_command_takes_variants(variant_stage, command):
+    res = xft(command[0], str(variant_stage), *command[1:], "--variant", "size=big")
+    assert res.returncode == 0, res.stderr
+    assert "Extra" not in res.stdout
+
+
+@pytest.mark.parametrize(
+    ("variant", "code", "says"),
+    [
+        ("size=huge", 1, "the set 'size' has big, small"),
+        ("nope=x", 1, "no root prim has a variant set 'nope'"),
+        ("/Nope:a=b", 1, "/Nope: variant selection '/Nope:a=b': no such prim"),
+        ("size", 2, "expected SET=NAME"),
+    ],
+)
+def test_bad_variant_selections(variant_stage, variant, code, says):
+    res = xft("world", str(variant_stage), "--variant", variant)
+    assert res.returncode == code and says in res.stderr, res.stderr
+
+
+def test_variants_on_a_yaml_scene_are_refused(tmp_path):
+    yml = write(tmp_path / "a.yaml", "frames:\n  a: {}\n")
+    res = xft("world", str(yml), "--variant", "size=big")
+    assert res.returncode == 1 and "variants: not an option of yaml scenes" in res.stderr

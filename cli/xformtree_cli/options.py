@@ -34,6 +34,7 @@ __all__ = [
     "load_scene",
     "precision_option",
     "robot_options",
+    "variant_option",
     "rotation_options",
     "scene_argument",
     "time_option",
@@ -263,7 +264,46 @@ def conventions(
 def scene_argument(f: F) -> F:
     """``SCENE``: the scene file (a missing file is a data error, exit 1), with the
     reader options of robot scenes (:func:`robot_options`)."""
-    return robot_options(click.argument("scene", metavar="SCENE")(f))
+    return robot_options(variant_option(click.argument("scene", metavar="SCENE")(f)))
+
+
+def _check_variants(
+    ctx: click.Context, param: click.Parameter, value: tuple[str, ...]
+) -> tuple[str, ...]:
+    from xformtree.errors import XformtreeError
+    from xformtree.io.usd.variants import parse_variant
+
+    for text in value:
+        try:
+            parse_variant(text)
+        except XformtreeError as e:
+            raise click.BadParameter(e.message, ctx=ctx, param=param) from None
+    return value
+
+
+def variant_option(f: F) -> F:
+    """``--variant SET=NAME`` (repeatable; ``/prim/path:SET=NAME`` for one prim): USD
+    variant selections, given to every scene the command reads (the ``variants`` reader
+    option, through :func:`xformtree.io.registry.reader_options`; a format without
+    variants refuses it)."""
+
+    @functools.wraps(f)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        from xformtree.io.registry import reader_options
+
+        variants = list(kwargs.pop("variants"))
+        with reader_options({"variants": variants or None}):
+            return f(*args, **kwargs)
+
+    return click.option(  # type: ignore[return-value]
+        "--variant",
+        "variants",
+        multiple=True,
+        metavar="SET=NAME",
+        callback=_check_variants,
+        help="USD: select variant NAME of set SET on the root prims that have it, or on one "
+        "prim with /prim/path:SET=NAME, before reading (repeatable).",
+    )(wrapper)
 
 
 def _joint_values(ctx: click.Context, param: click.Parameter, value: tuple[str, ...]) -> Any:

@@ -59,9 +59,11 @@ def reader_options(
 ) -> Iterator[None]:
     """Options for every :func:`load` inside the block: ``given`` ones as if passed to
     ``load`` (a format that does not take one is an error), ``fallback`` ones only to the
-    formats that take them. Options passed to ``load`` itself win."""
-    given = {k: v for k, v in (given or {}).items() if v is not None}
-    token = _CONTEXT.set((given, dict(fallback or {})))
+    formats that take them. Options passed to ``load`` itself win; blocks nest (an inner
+    block adds to the outer one's options)."""
+    outer_given, outer_fallback = _CONTEXT.get()
+    given = {**outer_given, **{k: v for k, v in (given or {}).items() if v is not None}}
+    token = _CONTEXT.set((given, {**outer_fallback, **(fallback or {})}))
     try:
         yield
     finally:

@@ -3,4 +3,9 @@ imported only when a stage is read or written."""
 
 from ..registry import register_reader
 
-register_reader("usd", (".usd", ".usda", ".usdc", ".usdz"), "xformtree.io.usd.read:load_usd_scene")
+register_reader(
+    "usd",
+    (".usd", ".usda", ".usdc", ".usdz"),
+    "xformtree.io.usd.read:load_usd_scene",
+    options=("variants",),
+)

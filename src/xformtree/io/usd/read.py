@@ -447,15 +447,26 @@ def _time_range(stage: Any) -> tuple[float, float] | None:
     return (float(min(times)), float(max(times))) if times else None
 
 
-def load_usd_scene(path: str | os.PathLike[str]) -> UsdScene:
+def load_usd_scene(
+    path: str | os.PathLike[str], *, variants: Sequence[str] | None = None
+) -> UsdScene:
     """Read a USD stage (.usd .usda .usdc .usdz) as a :class:`UsdScene` (see the module
-    docstring). Raises XformtreeError ("FILE: /prim: …", or FILE:LINE:COL for a parse
-    error) for what USD cannot compose; what USD only warns about is in ``findings``."""
+    docstring). ``variants``: selections ``SET=NAME`` (on the root prims that have the
+    set) or ``/prim/path:SET=NAME``, applied in order before reading (on the session
+    layer; the files are not changed). Raises XformtreeError ("FILE: /prim: …", or
+    FILE:LINE:COL for a parse error) for what USD cannot compose; what USD only warns
+    about is in ``findings``."""
     file = os.fspath(path)
     with open(file, "rb"):  # a missing or unreadable file is an OSError, as for YAML
         pass
     layers = read_layers(file)  # before any time query: refuses time rates <= 0
     stage, warnings = _open_stage(file)
+    if variants:
+        from .variants import select_variants
+
+        with diagnostics(file) as diags:
+            select_variants(stage, variants, file)
+        warnings = warnings + diags.warnings
     with gc_paused():
         scene = _scene_of(stage, file, warnings, layers)
     scene._layers = layers
