@@ -397,3 +397,38 @@ def test_variants_on_a_yaml_scene_are_refused(tmp_path):
     yml = write(tmp_path / "a.yaml", "frames:\n  a: {}\n")
     res = xft("world", str(yml), "--variant", "size=big")
     assert res.returncode == 1 and "variants: not an option of yaml scenes" in res.stderr
+
+
+# --- metrics of referenced layers ---------------------------------------------------------
+
+
+def test_check_reports_referenced_layers_with_other_metrics(tmp_path):
+    ref = write(
+        tmp_path / "ref_cm.usda",
+        '#usda 1.0\n(\n    upAxis = "Z"\n    metersPerUnit = 0.01\n    defaultPrim = "R"\n)\n'
+        'def Xform "R"\n{\n    double3 xformOp:translate = (0, 0, 100)\n'
+        '    uniform token[] xformOpOrder = ["xformOp:translate"]\n}\n',
+    )
+    same = write(tmp_path / "ref_m.usda", HEADER + 'def Xform "S"\n{\n}\n')
+    root = write(
+        tmp_path / "root.usda",
+        HEADER + 'def Xform "A" (\n    references = @./ref_cm.usda@\n)\n{\n}\n'
+        'def Xform "B" (\n    references = @./ref_m.usda@</S>\n)\n{\n}\n',
+    )
+    # what USD itself says each layer authors
+    metrics = {
+        f: (UsdGeom.GetStageUpAxis(s), UsdGeom.GetStageMetersPerUnit(s))
+        for f in (ref, same, root)
+        for s in [Usd.Stage.Open(str(f))]
+    }
+    assert metrics[ref] == ("Z", 0.01) and metrics[same] == metrics[root] == ("Y", 1.0)
+    res = xft("check", str(root))
+    lines = [ln for ln in res.stdout.splitlines() if str(ref) in ln]
+    assert len(lines) == 2, res.stdout
+    assert any("upAxis Z" in ln and f"root layer {root} Y" in ln for ln in lines)
+    assert any("metersPerUnit 0.01" in ln and f"root layer {root} 1" in ln for ln in lines)
+    assert str(same) not in res.stdout
+    # USD does not convert them: the world is XformCache's, the reference's 100 unscaled
+    got = json_worlds(xft("world", str(root), "/A", "--format", "json"))
+    np.testing.assert_allclose(got["/A"], cache_worlds(root, ["/A"])[0])
+    np.testing.assert_allclose(got["/A"][:3, 3], [0, 0, 100])
