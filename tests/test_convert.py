@@ -938,6 +938,9 @@ NEEDS_TIME = {
     "timesamples-none-000.usda": "blocked",  # a value block among the samples
 }
 
+#: Real stages with a projective local (the prim), which YAML cannot hold.
+PROJECTIVE = {"weird_matrix_transform.usda": "/World/mesh"}
+
 
 def world_by_path(stage: Usd.Stage, time: float | None) -> dict[str, np.ndarray]:
     code = Usd.TimeCode.Default() if time is None else Usd.TimeCode(time)
@@ -958,6 +961,11 @@ def test_real_stage_to_yaml_and_back(tmp_path, path):
     stage = Usd.Stage.Open(str(path))
     times = sorted({t for layer in stage.GetUsedLayers() for t in layer.ListAllTimeSamples()})
     out, back = tmp_path / f"{path.stem}.yaml", tmp_path / f"{path.stem}.usdc"
+    if path.name in PROJECTIVE:  # a projective transform op: YAML holds affine locals only
+        with pytest.raises(XformtreeError, match="projective") as err:
+            convert(path, out)
+        assert err.value.prim == PROJECTIVE[path.name] and not out.exists()
+        return
     if path.name in NEEDS_TIME:
         with pytest.raises(XformtreeError, match="--time") as err:
             convert(path, out)

@@ -432,3 +432,90 @@ def test_check_reports_referenced_layers_with_other_metrics(tmp_path):
     got = json_worlds(xft("world", str(root), "/A", "--format", "json"))
     np.testing.assert_allclose(got["/A"], cache_worlds(root, ["/A"])[0])
     np.testing.assert_allclose(got["/A"][:3, 3], [0, 0, 100])
+
+
+# --- PointInstancer instances -------------------------------------------------------------
+
+
+@pytest.fixture
+def instancer_stage(tmp_path) -> Path:
+    """/W (translate) / PI (rotateZ 30) with prototypes A (scale 2) and B (translate z 1),
+    7 instances: time-sampled positions (0, 10, and a default), non-unit quath
+    orientations, scales, protoIndices; /W/After after it."""
+    from pxr import Gf, Vt
+
+    file = tmp_path / "pi.usda"
+    s = Usd.Stage.CreateNew(str(file))
+    UsdGeom.Xform.Define(s, "/W").AddTranslateOp().Set(Gf.Vec3d(1, 2, 3))
+    pi = UsdGeom.PointInstancer.Define(s, "/W/PI")
+    pi.AddRotateZOp().Set(30.0)
+    a = UsdGeom.Xform.Define(s, "/W/PI/Protos/A")
+    a.AddScaleOp().Set(Gf.Vec3f(2, 2, 2))
+    b = UsdGeom.Xform.Define(s, "/W/PI/Protos/B")
+    b.AddTranslateOp().Set(Gf.Vec3d(0, 0, 1))
+    pi.CreatePrototypesRel().SetTargets([a.GetPath(), b.GetPath()])
+    UsdGeom.Xform.Define(s, "/W/After").AddTranslateOp().Set(Gf.Vec3d(0, 9, 0))
+    rng = np.random.default_rng(7)
+    n = 7
+
+    def vec3(rows: np.ndarray) -> Vt.Vec3fArray:
+        return Vt.Vec3fArray([Gf.Vec3f(*map(float, v)) for v in rows])
+
+    positions = pi.CreatePositionsAttr()
+    positions.Set(vec3(rng.normal(size=(n, 3))))
+    for t in (0.0, 10.0):
+        positions.Set(vec3(rng.normal(size=(n, 3))), t)
+    q = rng.normal(size=(n, 4))
+    pi.CreateOrientationsAttr(
+        Vt.QuathArray([Gf.Quath(float(r[0]), Gf.Vec3h(*map(float, r[1:]))) for r in q])
+    )
+    pi.CreateScalesAttr(vec3(rng.uniform(0.5, 2, size=(n, 3))))
+    pi.CreateProtoIndicesAttr(Vt.IntArray([int(i) for i in rng.integers(0, 2, n)]))
+    s.Save()
+    return file
+
+
+def instancer_worlds(file: Path, time: float | None) -> np.ndarray:
+    """pxr's ComputeInstanceTransformsAtTime times the instancer's world (column vectors)."""
+    stage = Usd.Stage.Open(str(file))
+    tc = Usd.TimeCode.Default() if time is None else Usd.TimeCode(time)
+    pi = UsdGeom.PointInstancer(stage.GetPrimAtPath("/W/PI"))
+    world = np.array(UsdGeom.XformCache(tc).GetLocalToWorldTransform(pi.GetPrim())).T
+    rel = pi.ComputeInstanceTransformsAtTime(tc, tc)
+    return np.array([world @ np.array(m).T for m in rel])
+
+
+@pytest.mark.parametrize("time", [None, 0.0, 2.5, 10.0])
+def test_point_instancer_instances_are_frames(instancer_stage, time):
+    args = ["world", str(instancer_stage), "--format", "json"]
+    if time is not None:
+        args += ["--time", str(time)]
+    res = xft(*args)
+    got = json_worlds(res)
+    order = [f["path"] for f in json.loads(res.stdout)["frames"]]
+    names = [f"/W/PI/instance_{i}" for i in range(7)]
+    # depth-first: the instances after the instancer's own children, before /W/After
+    head = ["/W", "/W/PI", "/W/PI/Protos", "/W/PI/Protos/A", "/W/PI/Protos/B"]
+    assert order == [*head, *names, "/W/After"]
+    want = instancer_worlds(instancer_stage, time)
+    np.testing.assert_allclose(np.array([got[p] for p in names]), want, rtol=1e-12, atol=1e-12)
+    paths = ["/W", "/W/PI", "/W/PI/Protos/A", "/W/After"]
+    np.testing.assert_allclose(
+        np.array([got[p] for p in paths]), cache_worlds(instancer_stage, paths, time), atol=1e-12
+    )
+
+
+def test_point_instancer_instance_explains_and_points(instancer_stage):
+    res = xft("explain", str(instancer_stage), "/W/PI/instance_3")
+    assert res.returncode == 0 and "PointInstancer instance of /W/PI/Protos/" in res.stdout
+    want = instancer_worlds(instancer_stage, None)[3]
+    proc = subprocess.run(
+        [str(XFT), "points", str(instancer_stage), "--from", "/W/PI/instance_3", "--format", "csv"],
+        input="1 2 3\n",
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 0, proc.stderr
+    got = [float(x) for x in proc.stdout.splitlines()[-1].split(",")]
+    np.testing.assert_allclose(got, (want @ [1, 2, 3, 1])[:3], rtol=1e-12)

@@ -85,10 +85,20 @@ def assert_matches_usd(file: Path | str, times=TIMES, tol: float = 1e-9) -> xfor
     scene = load_usd_scene(file)
     stage = Usd.Stage.Open(str(file))
     paths = usd_xformable_paths(stage)
-    assert scene.paths() == paths
+    # PointInstancer instances are frames too, checked against pxr's instance transforms
+    prims = [i for i, f in enumerate(scene.frames) if f.form != "usd-instance"]
+    assert [scene.path(i) for i in prims] == paths
     for t in times:
-        err = close(scene.world(t), usd_worlds(stage, paths, t), tol)
+        err = close(scene.world(t)[prims], usd_worlds(stage, paths, t), tol)
         assert err <= tol, f"{file}: time={t}: world differs from XformCache by {err:.3g}"
+        for inst in (p for p in stage.Traverse() if p.IsA(UsdGeom.PointInstancer)):
+            pi = UsdGeom.PointInstancer(inst)
+            world = usd_worlds(stage, [str(inst.GetPath())], t)[0]
+            want = [
+                world @ np.array(m).T for m in pi.ComputeInstanceTransformsAtTime(code(t), code(t))
+            ]
+            got = [scene.world_of(f"{inst.GetPath()}/instance_{k}", t) for k in range(len(want))]
+            assert close(np.array(got), np.array(want), tol) <= tol, f"{inst.GetPath()} at {t}"
     return scene
 
 
@@ -99,6 +109,8 @@ def assert_ops_match_usd(file: Path | str, times=TIMES, tol: float = 1e-9) -> No
     scene = load_usd_scene(file)
     stage = Usd.Stage.Open(str(file))
     for frame in scene.frames:
+        if frame.form == "usd-instance":  # a PointInstancer instance: no prim, no ops
+            continue
         for t in times:
             ops = frame.ops_at(t)
             assert all(isinstance(op, UsdOp) for op in ops)
@@ -563,7 +575,7 @@ def test_real_stage_facts():
     pivot = np.array(env.frames[env.index("/Environment/Lights")].ops[1].authored)
     np.testing.assert_allclose(env.world_of("/Environment/Lights")[:2, 3], 2 * pivot[:2], rtol=1e-6)
     big = load_usd_scene(REAL / REAL_ROOTS["simple_asset_scene"])
-    assert sum(f.xformable for f in big.frames) == 1645
+    assert sum(f.xformable and f.form != "usd-instance" for f in big.frames) == 1645
     assert big.frames[0].prim_type == "Scope"  # its root prim
     block = load_usd_scene(REAL / REAL_ROOTS["value_block"])
     for t in (None, 0.0, 50.0, 99.0, 100.0, 150.0, 192.1):  # four full turns, and a block

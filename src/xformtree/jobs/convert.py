@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..errors import XformtreeError
 from ..io import atomic, outputs
 from ..io.usd.write import USD_EXTENSIONS
@@ -107,6 +109,23 @@ def _finding_warnings(scene: Scene) -> list[str]:
     return out
 
 
+def _refuse_projective(scene: Scene, time: float | None, file: str) -> None:
+    """YAML holds affine locals only: a projective one (USD allows it) is refused."""
+    if not scene.projective.any():
+        return
+    local = scene.local(time)
+    bad = np.flatnonzero((local[:, 3, :] != (0.0, 0.0, 0.0, 1.0)).any(axis=1))
+    bad = [i for i in bad.tolist() if np.isfinite(local[i]).all()]
+    if bad:
+        row = " ".join(f"{x:g}" for x in local[bad[0], 3])
+        raise XformtreeError(
+            f"local matrix is projective (last row {row}): YAML scenes hold affine matrices "
+            "only (last row 0 0 0 1)",
+            file=file,
+            prim=scene.path(bad[0]),
+        )
+
+
 def convert(
     source: str | os.PathLike[str],
     output: str | os.PathLike[str],
@@ -145,6 +164,8 @@ def convert(
         )
     outputs.refuse_reads([out], outputs.ReadFiles(outputs.scene_files(scene)))
     refuse_missing_meshes(scene, "convert writes every mesh")
+    if kind != "usd":
+        _refuse_projective(scene, time, str(src))
     result.warnings.extend(_finding_warnings(scene))
     protos: Mapping[str, PrototypeInfo] = (
         _yaml_prototypes(src) if ext in YAML_EXTENSIONS and _has_instances(scene) else {}

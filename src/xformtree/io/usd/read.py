@@ -21,6 +21,14 @@ What a stage becomes
 - Frame ops (for ``explain``, ``check`` and writers, read on first access):
   :class:`~xformtree.io.usd.ops.UsdOp`, one per ``xformOpOrder`` entry, with its full name,
   op type, precision and value; frames are :class:`~xformtree.io.usd.frames.UsdFrame`.
+- PointInstancer instances: frames ``<instancer path>/instance_<i>`` after the
+  instancer's subtree (:mod:`xformtree.io.usd.instancers`), re-evaluated at numeric times
+  when their arrays have time samples.
+- Variants: ``variants=`` selections are authored on the session layer before reading
+  (:mod:`xformtree.io.usd.variants`).
+- Projective locals (a transform op whose last USD column is not 0 0 0 1) are kept as
+  XformCache computes them, with a finding; a local USD cannot compute (a singular
+  ``!invert!``) is NaN and listed by ``frame_errors`` (an error for that prim only).
 - Meshes: a UsdGeom.Mesh prim's frame has a
   :class:`~xformtree.io.usd.frames.UsdPrimMeshSource` (label ``prim <path>``).
 - Metadata: format "usd", ``time_unit`` "time codes" with the stage's
@@ -29,28 +37,31 @@ What a stage becomes
   authored, with a finding); they never change a matrix.
 
 Errors and warnings: USD's diagnostics are captured (a Tf diagnostic delegate), never
-printed. A file that is not a stage, a layer that fails to parse (USD's FILE:LINE:COL), an
-invalid op, a non-invertible ``!invert!`` op: XformtreeError naming the file and prim. What
-USD only warns about and composes around (a missing sublayer, reference or payload, an
-``xformOpOrder`` entry without an attribute) becomes ``Scene.findings``.
+printed. A file that is not a stage, a root layer that fails to parse (USD's
+FILE:LINE:COL), an invalid op, a layer with a time rate <= 0
+(:mod:`xformtree.io.usd.layers`): XformtreeError naming the file and prim. What USD only
+warns about and composes around (a missing or unreadable sublayer, reference or payload,
+such as a ``.mtlx`` without its plugin; an ``xformOpOrder`` entry without an attribute)
+becomes ``Scene.findings``.
 """
 
 from __future__ import annotations
 
 import os
-import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ...errors import XformtreeError, XformtreeWarning
+from ...errors import XformtreeError
 from ...scene.model import Finding, Frame, PrototypeInfo, Scene
 from ...transform.ops import Op, _num
 from ..gcpause import gc_paused
 from .diagnostics import diagnostics, finding_of, layer_finding, tf_error
+from .dynamic import UsdDynamic, projective_mask, projective_text
 from .frames import UsdFrame, UsdPrimMeshSource
+from .instancers import Instances, add_instances
 from .layers import StageLayers, read_layers
 from .layout import from_gf
 from .ops import KIND, UsdOp, read_ops, usd_orient_quat, value_text
@@ -76,6 +87,7 @@ class UsdScene(Scene):
     _prims: list[Any]
     _types: list[str]
     _resets: NDArray[np.bool_]
+    _instances: Instances
     _xformable: NDArray[np.bool_]
     _is_mesh: NDArray[np.bool_]
     _sampled: NDArray[np.bool_] | None = None
@@ -88,6 +100,9 @@ class UsdScene(Scene):
             frames: list[Frame] = []
             for i, path in enumerate(self._paths):
                 prim = self._prims[i]
+                if prim is None:  # a PointInstancer instance
+                    frames.append(self._instance_frame(i, path, parents[i]))
+                    continue
                 instance_of = None
                 if prim.IsInstance():
                     proto = prim.GetPrototype()
@@ -106,6 +121,18 @@ class UsdScene(Scene):
                 )
             self._frames = frames
         return self._frames
+
+    def _instance_frame(self, i: int, path: str, parent: int) -> Frame:
+        proto = self._instances.prototype[i]
+        return Frame(
+            path,
+            path.rsplit("/", 1)[-1],
+            parent,
+            ops=[Op("matrix", self._static[i].copy())],
+            form="usd-instance",
+            note=f"a PointInstancer instance of {proto}: T(position)·R(orientation)·S(scale)"
+            "·(the prototype's local), as USD computes it",
+        )
 
     @property
     def time_range(self) -> tuple[float, float] | None:
@@ -132,6 +159,9 @@ class UsdScene(Scene):
         bad = np.flatnonzero(~np.isfinite(local.reshape(len(local), 16)).all(axis=1))
         out: dict[int, str] = {}
         for i in bad.tolist():
+            if self._prims[i] is None:
+                out[i] = "PointInstancer instance matrix is not finite"
+                continue
             with diagnostics(self.source or "", self._paths[i]):
                 err = _bad_local_error(
                     self.source or "", self._paths[i], self._prims[i], local[i], time
@@ -277,7 +307,9 @@ def _type_masks(
 
     flags: dict[str, tuple[bool, bool]] = {}
     for t, p in zip(types, prims, strict=True):
-        if t not in flags:
+        if p is None:  # a PointInstancer instance
+            flags[t] = (False, False)
+        elif t not in flags:
             shape = t in GPRIM_TYPES and bool(p.IsA(UsdGeom.Gprim))
             flags[t] = (bool(p.IsA(UsdGeom.Xformable)), shape or bool(p.IsA(UsdGeom.Mesh)))
     n = len(types)
@@ -310,97 +342,6 @@ def _bad_local_error(
                     prim=path,
                 )
     return XformtreeError("local matrix is not finite", file=scene_file, prim=path)
-
-
-def _projective(local: Array) -> NDArray[np.bool_]:
-    """Frames whose (finite) local has a projective part: last row not 0 0 0 1."""
-    if len(local) == 0:
-        return np.zeros(0, dtype=bool)
-    with np.errstate(invalid="ignore"):
-        return (local[:, 3, :] != (0.0, 0.0, 0.0, 1.0)).any(axis=1) & np.isfinite(local).all(
-            axis=(1, 2)
-        )
-
-
-def _projective_text(local: Array) -> str:
-    row = " ".join(_num(x) for x in local[3])
-    return (
-        f"local matrix is projective (last row {row}, not 0 0 0 1): printed as USD computes "
-        "it; meshes and points cannot be transformed by it"
-    )
-
-
-class _Dynamic:
-    """The dynamic-local provider of a USD scene: the frames whose ops have time samples
-    (found on the first numeric time; none when no layer of the stage has a time sample),
-    re-evaluated with one XformCache per time."""
-
-    def __init__(
-        self,
-        scene_file: str,
-        stage: Any,
-        paths: list[str],
-        prims: list[Any],
-        xformable: NDArray[np.bool_],
-    ) -> None:
-        self.file = scene_file
-        self.stage = stage
-        self.paths = paths
-        self.xformable = xformable
-        self.prims = prims
-        self.index: NDArray[np.int64] | None = None
-        self.warned: set[int] = set()
-
-    def _find(self) -> NDArray[np.int64]:
-        from pxr import UsdGeom
-
-        if not any(layer.ListAllTimeSamples() for layer in self.stage.GetUsedLayers()):
-            return np.zeros(0, dtype=np.int64)
-        samples = UsdGeom.Xformable.GetTimeSamples
-        xf = UsdGeom.Xformable
-        varying = [i for i in np.flatnonzero(self.xformable).tolist() if samples(xf(self.prims[i]))]
-        return np.asarray(varying, dtype=np.int64)
-
-    def __call__(self, time: float) -> tuple[NDArray[np.int64], Array]:
-        from pxr import Usd, UsdGeom
-
-        with diagnostics(self.file):
-            if self.index is None:
-                self.index = self._find()
-            idx = self.index
-            if len(idx) == 0:
-                return idx, np.empty((0, 4, 4))
-            cache = UsdGeom.XformCache(Usd.TimeCode(time))
-            local_of = cache.GetLocalTransformation
-            prims = [self.prims[i] for i in idx.tolist()]
-            mats = []
-            for i, prim in zip(idx.tolist(), prims, strict=True):
-                try:
-                    mats.append(local_of(prim)[0])
-                except Exception as e:
-                    from pxr import Gf, Tf
-
-                    if isinstance(e, Tf.ErrorException) and "singular" in str(e):
-                        mats.append(Gf.Matrix4d(float("nan")))  # an error for this prim only
-                        continue
-                    if isinstance(e, Tf.ErrorException):
-                        err = tf_error(e, self.file, self.paths[i])
-                        raise XformtreeError(
-                            f"{err.message} (at time {_num(time)})", file=self.file, prim=err.prim
-                        ) from None
-                    raise
-        local = from_gf(mats)
-        for k in np.flatnonzero(_projective(local)).tolist():
-            if k not in self.warned:
-                self.warned.add(k)
-                warnings.warn(
-                    XformtreeWarning(
-                        f"{self.file}: {self.paths[int(idx[k])]}: {_projective_text(local[k])} "
-                        f"(at time {_num(time)})"
-                    ),
-                    stacklevel=2,
-                )
-        return idx, local
 
 
 def _stage_metadata(stage: Any, file: str) -> tuple[str, float, list[Finding]]:
@@ -481,9 +422,12 @@ def _scene_of(stage: Any, file: str, warnings: list[str], layers: StageLayers) -
         raise tf_error(e.error, file, e.prim) from None
     warnings = warnings + diags.warnings
     local = from_gf(mats)
+    paths, parents, prims, types, local, resets, instances = add_instances(
+        file, paths, parents, prims, types, local, resets
+    )
     up, mpu, found = _stage_metadata(stage, file)
-    for i in np.flatnonzero(_projective(local)).tolist():
-        found.append(Finding("projective-matrix", _projective_text(local[i]), paths[i], file))
+    for i in np.flatnonzero(projective_mask(local)).tolist():
+        found.append(Finding("projective-matrix", projective_text(local[i]), paths[i], file))
     seen: set[str] = set()
     findings: list[Finding] = []
     for text in warnings:
@@ -505,7 +449,7 @@ def _scene_of(stage: Any, file: str, warnings: list[str], layers: StageLayers) -
         source=file,
         findings=findings,
         compose_parents=compose,
-        dynamic=_Dynamic(file, stage, paths, prims, is_xformable),
+        dynamic=UsdDynamic(file, stage, paths, prims, is_xformable, instances),
         projective=np.ones(len(paths), dtype=bool),  # XformCache's locals, checked here
     )
     scene.stage = stage
@@ -518,6 +462,7 @@ def _scene_of(stage: Any, file: str, warnings: list[str], layers: StageLayers) -
         default_time="USD default time code (time samples not used)",
     )
     scene._prims = prims
+    scene._instances = instances
     scene._types = types
     scene._resets = reset
     scene._xformable, scene._is_mesh = is_xformable, is_mesh
