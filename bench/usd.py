@@ -16,9 +16,10 @@ layer is released between runs, so nothing is cached):
                           pxr calls per prim (name, type, local matrix, reset flag), the
                           batched composition; broken down into its parts
 
-Ratios printed: xformtree / (open + XformCache loop) (the issue's target: <= 1.0), the same
+Ratios printed: xformtree / (open + XformCache loop) (target: <= 0.7), the same
 after the open (both pay it once), and per prim in microseconds. World matrices are
-cross-checked against the XformCache loop (max |difference|). Not a test: the machine is
+cross-checked against the XformCache loop (max |difference|). ``check`` on the same stage
+is timed too (target: within 1.5x of load + world). Not a test: the machine is
 shared and the numbers are noisy.
 """
 
@@ -37,7 +38,9 @@ from typing import Any  # noqa: E402
 import numpy as np  # noqa: E402
 from pxr import Gf, Sdf, Usd, UsdGeom  # noqa: E402
 
+from xformtree.io.gcpause import gc_paused  # noqa: E402
 from xformtree.io.usd import read as usdscene  # noqa: E402
+from xformtree.scene.check import check_scene  # noqa: E402
 from xformtree.io.usd.diagnostics import diagnostics  # noqa: E402
 from xformtree.io.usd.layout import from_gf  # noqa: E402
 
@@ -116,6 +119,16 @@ def library(path: Path) -> tuple[float, np.ndarray]:
     return dt, out
 
 
+def check(path: Path) -> float:
+    """Seconds of ``check_scene(path)`` (load, then every check)."""
+    release(path)
+    t0 = time.perf_counter()
+    check_scene(path)
+    dt = time.perf_counter() - t0
+    release(path)
+    return dt
+
+
 def breakdown(path: Path) -> dict[str, float]:
     """The library's parts, timed one after the other on one fresh stage."""
     release(path)
@@ -123,7 +136,7 @@ def breakdown(path: Path) -> dict[str, float]:
     t0 = time.perf_counter()
     stage, _ = usdscene._open_stage(str(path))
     out["open"] = time.perf_counter() - t0
-    with usdscene._gc_paused():
+    with gc_paused():
         t0 = time.perf_counter()
         with diagnostics(str(path)):
             paths, parents, prims, types, mats, resets = usdscene._traverse(stage)
@@ -162,11 +175,12 @@ def main() -> None:
         f"best of {args.repeat}; pxr {Usd.GetVersion()}"
     )
 
-    peer_runs, lib_runs, parts_runs = [], [], []
+    peer_runs, lib_runs, parts_runs, check_runs = [], [], [], []
     for _ in range(args.repeat):  # interleaved, so both see the same machine load
         peer_runs.append(xformcache_loop(path))
         lib_runs.append(library(path))
         parts_runs.append(breakdown(path))
+        check_runs.append(check(path))
     t_open = min(r[0] for r in peer_runs)
     t_bare = min(r[1] for r in peer_runs)
     t_loop = min(r[2] for r in peer_runs)
@@ -192,7 +206,7 @@ def main() -> None:
         print(f"  {name:<{width}}  {t:8.3f} s  {t * us:7.2f} µs/prim")
     print(
         f"ratio xformtree / (open + XformCache loop): {t_lib / peer:.2f} (best runs), "
-        f"{paired[len(paired) // 2]:.2f} (median of paired runs)  (target <= 1.0)"
+        f"{paired[len(paired) // 2]:.2f} (median of paired runs)  (target <= 0.7)"
     )
     after = sum(t for k, t in parts.items() if k != "open")
     print(
@@ -200,6 +214,11 @@ def main() -> None:
         f"{after / t_loop:.2f}"
     )
     print(f"ratio XformCache loop / bare PrimRange: {t_loop / t_bare:.1f}")
+    t_check = min(check_runs)
+    print(
+        f"check: {t_check:.3f} s; ratio check / (load_usd_scene + world): {t_check / t_lib:.2f} "
+        "(target <= 1.5)"
+    )
     print("where xformtree's time goes (best of each part):")
     for name, t in parts.items():
         print(f"  {name:<{width}}  {t:8.3f} s  {t * us:7.2f} µs/prim")
