@@ -40,9 +40,9 @@ from pxr import Gf, Sdf, Usd, UsdGeom  # noqa: E402
 
 from xformtree.io.gcpause import gc_paused  # noqa: E402
 from xformtree.io.usd import read as usdscene  # noqa: E402
-from xformtree.scene.check import check_scene  # noqa: E402
 from xformtree.io.usd.diagnostics import diagnostics  # noqa: E402
 from xformtree.io.usd.layout import from_gf  # noqa: E402
+from xformtree.scene.check import check_scene  # noqa: E402
 
 ROOTS = 8
 OP_ORDER = ["xformOp:translate", "xformOp:rotateXYZ", "xformOp:scale"]
