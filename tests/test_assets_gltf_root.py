@@ -241,7 +241,7 @@ def test_external_images_copied_or_referenced(tmp_path: Path) -> None:
     assert_close_rel(world_vertices(dst), transformed(UP_UNITS, world_vertices(src)))
 
     # An image outside the document's folder is referenced where it is, not copied.
-    shared = tmp_path / "shared"
+    shared = tmp_path / "elsewhere"
     shared.mkdir()
     shutil.move(src_dir / "textures/logo.png", shared / "logo.png")
     before["images"][0]["uri"] = "../elsewhere/logo.png"
