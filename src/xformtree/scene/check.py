@@ -55,8 +55,12 @@ ERROR_CODES = frozenset(
         "missing-payload",
         "missing-op-attribute",
         "usd-warning",
+        "unreadable-layer",
     }
 )
+#: Scene.findings codes that commands print as warnings too (legal, but a command's output
+#: may surprise without them).
+SHOWN_CODES = ERROR_CODES | {"projective-matrix"}
 
 
 def _finding(

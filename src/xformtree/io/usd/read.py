@@ -21,6 +21,14 @@ What a stage becomes
 - Frame ops (for ``explain``, ``check`` and writers, read on first access):
   :class:`~xformtree.io.usd.ops.UsdOp`, one per ``xformOpOrder`` entry, with its full name,
   op type, precision and value; frames are :class:`~xformtree.io.usd.frames.UsdFrame`.
+- PointInstancer instances: frames ``<instancer path>/instance_<i>`` after the
+  instancer's subtree (:mod:`xformtree.io.usd.instancers`), re-evaluated at numeric times
+  when their arrays have time samples.
+- Variants: ``variants=`` selections are authored on the session layer before reading
+  (:mod:`xformtree.io.usd.variants`).
+- Projective locals (a transform op whose last USD column is not 0 0 0 1) are kept as
+  XformCache computes them, with a finding; a local USD cannot compute (a singular
+  ``!invert!``) is NaN and listed by ``frame_errors`` (an error for that prim only).
 - Meshes: a UsdGeom.Mesh prim's frame has a
   :class:`~xformtree.io.usd.frames.UsdPrimMeshSource` (label ``prim <path>``).
 - Metadata: format "usd", ``time_unit`` "time codes" with the stage's
@@ -29,10 +37,12 @@ What a stage becomes
   authored, with a finding); they never change a matrix.
 
 Errors and warnings: USD's diagnostics are captured (a Tf diagnostic delegate), never
-printed. A file that is not a stage, a layer that fails to parse (USD's FILE:LINE:COL), an
-invalid op, a non-invertible ``!invert!`` op: XformtreeError naming the file and prim. What
-USD only warns about and composes around (a missing sublayer, reference or payload, an
-``xformOpOrder`` entry without an attribute) becomes ``Scene.findings``.
+printed. A file that is not a stage, a root layer that fails to parse (USD's
+FILE:LINE:COL), an invalid op, a layer with a time rate <= 0
+(:mod:`xformtree.io.usd.layers`): XformtreeError naming the file and prim. What USD only
+warns about and composes around (a missing or unreadable sublayer, reference or payload,
+such as a ``.mtlx`` without its plugin; an ``xformOpOrder`` entry without an attribute)
+becomes ``Scene.findings``.
 """
 
 from __future__ import annotations
@@ -48,8 +58,11 @@ from ...errors import XformtreeError
 from ...scene.model import Finding, Frame, PrototypeInfo, Scene
 from ...transform.ops import Op, _num
 from ..gcpause import gc_paused
-from .diagnostics import diagnostics, finding_of, layer_failure, tf_error
+from .diagnostics import diagnostics, finding_of, layer_finding, tf_error
+from .dynamic import UsdDynamic, projective_mask, projective_text
 from .frames import UsdFrame, UsdPrimMeshSource
+from .instancers import Instances, add_instances
+from .layers import StageLayers, read_layers
 from .layout import from_gf
 from .ops import KIND, UsdOp, read_ops, usd_orient_quat, value_text
 
@@ -74,6 +87,7 @@ class UsdScene(Scene):
     _prims: list[Any]
     _types: list[str]
     _resets: NDArray[np.bool_]
+    _instances: Instances
     _xformable: NDArray[np.bool_]
     _is_mesh: NDArray[np.bool_]
     _sampled: NDArray[np.bool_] | None = None
@@ -86,6 +100,9 @@ class UsdScene(Scene):
             frames: list[Frame] = []
             for i, path in enumerate(self._paths):
                 prim = self._prims[i]
+                if prim is None:  # a PointInstancer instance
+                    frames.append(self._instance_frame(i, path, parents[i]))
+                    continue
                 instance_of = None
                 if prim.IsInstance():
                     proto = prim.GetPrototype()
@@ -105,6 +122,18 @@ class UsdScene(Scene):
             self._frames = frames
         return self._frames
 
+    def _instance_frame(self, i: int, path: str, parent: int) -> Frame:
+        proto = self._instances.prototype[i]
+        return Frame(
+            path,
+            path.rsplit("/", 1)[-1],
+            parent,
+            ops=[Op("matrix", self._static[i].copy())],
+            form="usd-instance",
+            note=f"a PointInstancer instance of {proto}: T(position)·R(orientation)·S(scale)"
+            "·(the prototype's local), as USD computes it",
+        )
+
     @property
     def time_range(self) -> tuple[float, float] | None:
         """The stage's authored start/end time codes, else the first and last time sample
@@ -121,6 +150,23 @@ class UsdScene(Scene):
         for i, f in enumerate(self.frames):
             if f.instance_of is not None and f.instance_of not in out:
                 out[f.instance_of] = PrototypeInfo(len(self.children(i)), False)
+        return out
+
+    def frame_errors(self, time: float | None = None) -> dict[int, str]:
+        """Prims whose local matrix USD cannot compute at ``time`` (non-finite: a singular
+        ``!invert!`` op), each with the op that fails."""
+        local = self.local(time)
+        bad = np.flatnonzero(~np.isfinite(local.reshape(len(local), 16)).all(axis=1))
+        out: dict[int, str] = {}
+        for i in bad.tolist():
+            if self._prims[i] is None:
+                out[i] = "PointInstancer instance matrix is not finite"
+                continue
+            with diagnostics(self.source or "", self._paths[i]):
+                err = _bad_local_error(
+                    self.source or "", self._paths[i], self._prims[i], local[i], time
+                )
+            out[i] = err.message
         return out
 
     def _reader_files(self) -> list[str]:
@@ -149,8 +195,6 @@ class UsdScene(Scene):
 def _open_stage(file: str) -> tuple[Any, list[str]]:
     from pxr import Usd
 
-    with open(file, "rb"):  # a missing or unreadable file is an OSError, as for YAML
-        pass
     with diagnostics(file) as diags:
         stage = Usd.Stage.Open(file, Usd.Stage.LoadAll)
     if stage is None:
@@ -174,6 +218,7 @@ def _traverse(
 
     xformable_of = UsdGeom.Xformable
     identity = Gf.Matrix4d(1.0)
+    nan = Gf.Matrix4d(float("nan"))
     it = iter(Usd.PrimRange.PreAndPostVisit(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()))
     post = it.IsPostVisit
     next(it)  # the pseudo-root
@@ -232,7 +277,12 @@ def _traverse(
             prims.append(prim)
             types.append(type_name)
             xf = xformable_of(prim)
-            mats.append(xf.GetLocalTransformation())
+            try:
+                mats.append(xf.GetLocalTransformation())
+            except Tf.ErrorException as e:
+                if "singular" not in str(e):  # an invalid op: the stage is not readable
+                    raise
+                mats.append(nan)  # a singular !invert! op: an error for this prim only
             resets.append(xf.GetResetXformStack())
     except Tf.ErrorException as e:  # an invalid op: name the prim
         raise _PrimError(path, e) from None
@@ -257,7 +307,9 @@ def _type_masks(
 
     flags: dict[str, tuple[bool, bool]] = {}
     for t, p in zip(types, prims, strict=True):
-        if t not in flags:
+        if p is None:  # a PointInstancer instance
+            flags[t] = (False, False)
+        elif t not in flags:
             shape = t in GPRIM_TYPES and bool(p.IsA(UsdGeom.Gprim))
             flags[t] = (bool(p.IsA(UsdGeom.Xformable)), shape or bool(p.IsA(UsdGeom.Mesh)))
     n = len(types)
@@ -266,12 +318,14 @@ def _type_masks(
     return xf, mesh
 
 
-def _bad_local_error(scene_file: str, path: str, prim: Any, local: Array) -> XformtreeError:
-    """The error for a non-finite or non-affine local: the inverted op that is singular
-    when there is one."""
+def _bad_local_error(
+    scene_file: str, path: str, prim: Any, local: Array, time: float | None = None
+) -> XformtreeError:
+    """The error for a non-finite local: the inverted op that is singular, or the op that
+    is not finite, when there is one."""
     from ...transform import affine
 
-    ops, _ = read_ops(prim, None)
+    ops, _ = read_ops(prim, time)
     for op in ops:
         if not op.contributes:
             continue
@@ -287,89 +341,7 @@ def _bad_local_error(scene_file: str, path: str, prim: Any, local: Array) -> Xfo
                     file=scene_file,
                     prim=path,
                 )
-    if np.isfinite(local).all():
-        row = " ".join(_num(x) for x in local[3])
-        return XformtreeError(
-            f"local matrix is not affine (a transform op with a projective part: last row "
-            f"{row}, expected 0 0 0 1)",
-            file=scene_file,
-            prim=path,
-        )
     return XformtreeError("local matrix is not finite", file=scene_file, prim=path)
-
-
-def _check_locals(file: str, paths: list[str], prims: list[Any], local: Array, when: str) -> None:
-    if len(local) == 0:
-        return
-    last = local[:, 3, :]
-    bad = ~np.isfinite(local).all(axis=(1, 2)) | (last != (0.0, 0.0, 0.0, 1.0)).any(axis=1)
-    if bad.any():
-        i = int(np.argmax(bad))
-        err = _bad_local_error(file, paths[i], prims[i], local[i])
-        if when:
-            err = XformtreeError(err.message + when, file=err.file, prim=err.prim)
-        raise err
-
-
-class _Dynamic:
-    """The dynamic-local provider of a USD scene: the frames whose ops have time samples
-    (found on the first numeric time; none when no layer of the stage has a time sample),
-    re-evaluated with one XformCache per time."""
-
-    def __init__(
-        self,
-        scene_file: str,
-        stage: Any,
-        paths: list[str],
-        prims: list[Any],
-        xformable: NDArray[np.bool_],
-    ) -> None:
-        self.file = scene_file
-        self.stage = stage
-        self.paths = paths
-        self.xformable = xformable
-        self.prims = prims
-        self.index: NDArray[np.int64] | None = None
-
-    def _find(self) -> NDArray[np.int64]:
-        from pxr import UsdGeom
-
-        if not any(layer.ListAllTimeSamples() for layer in self.stage.GetUsedLayers()):
-            return np.zeros(0, dtype=np.int64)
-        samples = UsdGeom.Xformable.GetTimeSamples
-        xf = UsdGeom.Xformable
-        varying = [i for i in np.flatnonzero(self.xformable).tolist() if samples(xf(self.prims[i]))]
-        return np.asarray(varying, dtype=np.int64)
-
-    def __call__(self, time: float) -> tuple[NDArray[np.int64], Array]:
-        from pxr import Usd, UsdGeom
-
-        with diagnostics(self.file):
-            if self.index is None:
-                self.index = self._find()
-            idx = self.index
-            if len(idx) == 0:
-                return idx, np.empty((0, 4, 4))
-            cache = UsdGeom.XformCache(Usd.TimeCode(time))
-            local_of = cache.GetLocalTransformation
-            prims = [self.prims[i] for i in idx.tolist()]
-            mats = []
-            for i, prim in zip(idx.tolist(), prims, strict=True):
-                try:
-                    mats.append(local_of(prim)[0])
-                except Exception as e:
-                    from pxr import Tf
-
-                    if isinstance(e, Tf.ErrorException):
-                        err = tf_error(e, self.file, self.paths[i])
-                        raise XformtreeError(
-                            f"{err.message} (at time {_num(time)})", file=self.file, prim=err.prim
-                        ) from None
-                    raise
-        local = from_gf(mats)
-        paths = [self.paths[i] for i in idx.tolist()]
-        _check_locals(self.file, paths, prims, local, f" (at time {_num(time)})")
-        return idx, local
 
 
 def _stage_metadata(stage: Any, file: str) -> tuple[str, float, list[Finding]]:
@@ -416,21 +388,33 @@ def _time_range(stage: Any) -> tuple[float, float] | None:
     return (float(min(times)), float(max(times))) if times else None
 
 
-def load_usd_scene(path: str | os.PathLike[str]) -> UsdScene:
+def load_usd_scene(
+    path: str | os.PathLike[str], *, variants: Sequence[str] | None = None
+) -> UsdScene:
     """Read a USD stage (.usd .usda .usdc .usdz) as a :class:`UsdScene` (see the module
-    docstring). Raises XformtreeError ("FILE: /prim: …", or FILE:LINE:COL for a parse
-    error) for what USD cannot compose; what USD only warns about is in ``findings``."""
+    docstring). ``variants``: selections ``SET=NAME`` (on the root prims that have the
+    set) or ``/prim/path:SET=NAME``, applied in order before reading (on the session
+    layer; the files are not changed). Raises XformtreeError ("FILE: /prim: …", or
+    FILE:LINE:COL for a parse error) for what USD cannot compose; what USD only warns
+    about is in ``findings``."""
     file = os.fspath(path)
+    with open(file, "rb"):  # a missing or unreadable file is an OSError, as for YAML
+        pass
+    layers = read_layers(file)  # before any time query: refuses time rates <= 0
     stage, warnings = _open_stage(file)
-    for text in warnings:
-        err = layer_failure(text)
-        if err is not None:
-            raise err if err.file else XformtreeError(err.message, file=file)
+    if variants:
+        from .variants import select_variants
+
+        with diagnostics(file) as diags:
+            select_variants(stage, variants, file)
+        warnings = warnings + diags.warnings
     with gc_paused():
-        return _scene_of(stage, file, warnings)
+        scene = _scene_of(stage, file, warnings, layers)
+    scene._layers = layers
+    return scene
 
 
-def _scene_of(stage: Any, file: str, warnings: list[str]) -> UsdScene:
+def _scene_of(stage: Any, file: str, warnings: list[str], layers: StageLayers) -> UsdScene:
     try:
         with diagnostics(file) as diags:
             paths, parents, prims, types, mats, resets = _traverse(stage)
@@ -438,15 +422,20 @@ def _scene_of(stage: Any, file: str, warnings: list[str]) -> UsdScene:
         raise tf_error(e.error, file, e.prim) from None
     warnings = warnings + diags.warnings
     local = from_gf(mats)
-    _check_locals(file, paths, prims, local, "")
+    paths, parents, prims, types, local, resets, instances = add_instances(
+        file, paths, parents, prims, types, local, resets
+    )
     up, mpu, found = _stage_metadata(stage, file)
+    for i in np.flatnonzero(projective_mask(local)).tolist():
+        found.append(Finding("projective-matrix", projective_text(local[i]), paths[i], file))
     seen: set[str] = set()
     findings: list[Finding] = []
     for text in warnings:
         if text not in seen:
             seen.add(text)
-            findings.append(finding_of(text, file))
+            findings.append(layer_finding(text, file) or finding_of(text, file))
     findings += found
+    findings += layers.metric_findings()
     reset = np.asarray(resets, dtype=bool)
     parent_arr = np.asarray(parents, dtype=np.int64)
     compose = np.where(reset, -1, parent_arr) if reset.any() else None
@@ -460,7 +449,8 @@ def _scene_of(stage: Any, file: str, warnings: list[str]) -> UsdScene:
         source=file,
         findings=findings,
         compose_parents=compose,
-        dynamic=_Dynamic(file, stage, paths, prims, is_xformable),
+        dynamic=UsdDynamic(file, stage, paths, prims, is_xformable, instances),
+        projective=np.ones(len(paths), dtype=bool),  # XformCache's locals, checked here
     )
     scene.stage = stage
     tcps = float(stage.GetTimeCodesPerSecond())
@@ -472,6 +462,7 @@ def _scene_of(stage: Any, file: str, warnings: list[str]) -> UsdScene:
         default_time="USD default time code (time samples not used)",
     )
     scene._prims = prims
+    scene._instances = instances
     scene._types = types
     scene._resets = reset
     scene._xformable, scene._is_mesh = is_xformable, is_mesh
