@@ -880,7 +880,7 @@ def test_only_regular_files_are_read(tmp_path, kind):
         what = "a FIFO"
     else:
         p.mkdir()
-        what = "a directory"
+        what = "a folder"
     t0 = time.perf_counter()
     with pytest.raises(XformtreeError) as ei:
         load_yaml_file(p)

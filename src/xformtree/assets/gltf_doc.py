@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 from ..errors import XformtreeError
 from ..io import atomic
+from ..io.gltf.document import COMPONENT_TYPES
 
 __all__ = [
     "COMPONENTS",
@@ -44,14 +45,7 @@ CHUNK_BIN = 0x004E4942
 FLOAT = 5126
 UINT16 = 5123
 UINT32 = 5125
-DTYPES: dict[int, np.dtype[Any]] = {
-    5120: np.dtype("<i1"),
-    5121: np.dtype("<u1"),
-    5122: np.dtype("<i2"),
-    5123: np.dtype("<u2"),
-    5125: np.dtype("<u4"),
-    5126: np.dtype("<f4"),
-}
+DTYPES = COMPONENT_TYPES  # componentType -> numpy dtype (little-endian)
 #: Components per element of each accessor type.
 COMPONENTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 _NORMALIZE = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0, 5125: 4294967295.0}

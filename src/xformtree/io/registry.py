@@ -120,22 +120,14 @@ def _refuse_special_file(path: str | os.PathLike[str]) -> None:
     """A scene is a regular file: a device (a link to /dev/zero), a FIFO or a folder would
     be read without end or make no sense, so it is refused before any reader opens it. A
     missing file is left to the reader (its own FileNotFoundError)."""
-    import stat
+    from .files import special_kind
 
     try:
         mode = os.stat(path).st_mode
     except OSError:
         return
-    if not stat.S_ISREG(mode):
-        kind = (
-            "a folder"
-            if stat.S_ISDIR(mode)
-            else "a FIFO"
-            if stat.S_ISFIFO(mode)
-            else "a device"
-            if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
-            else "a socket"
-        )
+    kind = special_kind(mode)
+    if kind is not None:
         raise XformtreeError(
             f"not a regular file ({kind}): expected a scene file", file=os.fspath(path)
         )

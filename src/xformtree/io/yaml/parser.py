@@ -53,10 +53,10 @@ collector is paused; during the rapidyaml call, file descriptor 2 points at /dev
 from __future__ import annotations
 
 import os
-import stat
 
 from xformtree.errors import XformtreeError
 
+from ..files import special_kind
 from ..gcpause import gc_paused
 from .core_schema import resolve_plain
 from .exact import (
@@ -145,20 +145,9 @@ def read_source(path: str | os.PathLike[str], limit: int | None = None) -> bytes
 
 
 def _check_regular(mode: int, name: str) -> None:
-    if stat.S_ISREG(mode):
-        return
-    kind = (
-        "a directory"
-        if stat.S_ISDIR(mode)
-        else "a FIFO"
-        if stat.S_ISFIFO(mode)
-        else "a device"
-        if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
-        else "a socket"
-        if stat.S_ISSOCK(mode)
-        else "not a regular file"
-    )
-    raise XformtreeError(f"not a regular file ({kind}): expected a YAML file", file=name)
+    kind = special_kind(mode)
+    if kind is not None:
+        raise XformtreeError(f"not a regular file ({kind}): expected a YAML file", file=name)
 
 
 def _too_big(name: str, limit: int) -> XformtreeError:
