@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from xformtree.io import atomic
+from xformtree.io import atomic, temporaries
 
 XFT = str(Path(sys.executable).with_name("xft"))
 BOX = trimesh.creation.box(extents=(1.0, 2.0, 3.0))
@@ -417,7 +417,7 @@ def test_host_ids_differ_for_hosts_sharing_a_long_prefix(monkeypatch):
     ids = set()
     for name in (prefix + "a", prefix + "b"):
         monkeypatch.setattr(socket, "gethostname", lambda name=name: name)
-        ids.add(atomic._host_id())
+        ids.add(temporaries._host_id())
     assert len(ids) == 2
 
 
@@ -426,7 +426,7 @@ def test_stale_cleaner_keeps_live_and_foreign_temporaries(tmp_path):
     sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
     try:
         mark, run_id = atomic.TEMP_MARK, "abcdefabcdef"
-        live = tmp_path / f"{mark}.{atomic._HOST}.{sleeper.pid}.{run_id}.00000001.stl"
+        live = tmp_path / f"{mark}.{temporaries._HOST}.{sleeper.pid}.{run_id}.00000001.stl"
         foreign = tmp_path / f"{mark}.0123456789ab.{sleeper.pid + 999999}.{run_id}.00000002.stl"
         for p in (live, foreign):
             p.write_bytes(b"x")

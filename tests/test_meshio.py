@@ -19,7 +19,7 @@ import pytest
 import trimesh
 
 from xformtree.errors import XformtreeError
-from xformtree.io import atomic
+from xformtree.io import atomic, temporaries
 from xformtree.mesh.bake import bake
 from xformtree.mesh.formats import (
     FORMATS,
@@ -417,7 +417,7 @@ def test_stale_temporaries_of_dead_processes_are_removed(tmp_path):
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
                           capture_output=True, text=True, check=True)  # fmt: skip
     pid = int(dead.stdout)
-    host, run, mark = atomic._HOST, "0123456789ab", atomic.TEMP_MARK
+    host, run, mark = temporaries._HOST, "0123456789ab", atomic.TEMP_MARK
     stale = tmp_path / f"{mark}.{host}.{pid}.{run}.00001234.glb"
     live = tmp_path / f"{mark}.{host}.{os.getpid()}.{run}.00005678.glb"
     other_host = tmp_path / f"{mark}.0000aaaabbbb.{pid}.{run}.00009abc.glb"
