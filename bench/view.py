@@ -19,19 +19,10 @@ from pathlib import Path
 
 N_FRAMES = 10_000
 GOAL_S = 3.0
-FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--enable-unsafe-swiftshader",
-    "--use-angle=swiftshader",
-    "--window-size=1200,900",
-]
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from view_browser import BASE_FLAGS  # noqa: E402  (the viewer tests' Chromium flags)
+
+FLAGS = [*BASE_FLAGS, "--window-size=1200,900"]
 
 
 def scene_yaml(n: int) -> str:

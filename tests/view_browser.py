@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 
 WINDOW = (900, 700)
-FLAGS = [
+#: Headless, no sandbox, SwiftShader WebGL, no network services (shared with bench/view.py).
+BASE_FLAGS = [
     "--headless",
     "--no-sandbox",
     "--disable-gpu",
@@ -29,6 +30,9 @@ FLAGS = [
     "--disable-sync",
     "--enable-unsafe-swiftshader",
     "--use-angle=swiftshader",
+]
+FLAGS = [
+    *BASE_FLAGS,
     "--hide-scrollbars",
     f"--window-size={WINDOW[0]},{WINDOW[1]}",
     "--enable-logging=stderr",
