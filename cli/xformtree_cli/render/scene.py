@@ -241,8 +241,7 @@ def render_world(report: WorldReport, fmt: str, precision: int, usd_layout: bool
         frames = []
         for i, (p, m) in enumerate(zip(paths, matrix_json(out), strict=True)):
             entry: dict[str, Any] = {"path": p, "matrix": m}
-            if report.nodes is not None:  # glTF node indices
-                entry["node"] = report.nodes[i] if report.nodes[i] >= 0 else None
+            entry.update((key, ids[i]) for key, ids in report.ids.items())
             if dec is not None:
                 entry.update(jsonable(dec.row(i)) or _UNDEFINED)
             frames.append(entry)

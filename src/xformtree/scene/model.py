@@ -467,3 +467,9 @@ class Scene(SceneMatrices, ScenePaths):
     def _reader_files(self) -> list[str]:
         """Files the reader opened besides the scene file (a reader's override)."""
         return []
+
+    def frame_ids(self) -> dict[str, NDArray[np.int64]]:
+        """Identifiers the file format gives frames besides their paths, each an (N,) array
+        with -1 where a frame has none (glTF: ``{"node": node index}``); JSON outputs carry
+        them. A reader's override; {} by default."""
+        return {}

@@ -9,7 +9,7 @@ caller's business. Matrices are column-vector 4x4 (translation in the last colum
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -78,8 +78,9 @@ class WorldReport:
     relative_to: str | None
     time: TimeInfo
     finite: NDArray[np.bool_]
-    #: glTF: each selected frame's node index (-1 for an instance frame); None otherwise
-    nodes: list[int] | None = None
+    #: the format's own identifiers of the selected frames (:meth:`Scene.frame_ids`),
+    #: None where a frame has none (glTF: {"node": [...]})
+    ids: dict[str, list[int | None]] = field(default_factory=dict)
     failed: tuple[tuple[str, str], ...] = ()
 
 
@@ -104,8 +105,11 @@ def world_report(
         keep = [k for k, p in enumerate(paths) if not (p + "/").startswith(roots)]
         paths, mats = [paths[k] for k in keep], mats[keep]
     dec = decompose_matrices(mats, order) if decompose else None
-    nodes = getattr(scene, "nodes", None)
-    node_list = None if nodes is None else [int(nodes[scene.index(p)]) for p in paths]
+    rows = [scene.index(p) for p in paths]
+    ids = {
+        key: [None if v < 0 else v for v in col[rows].tolist()]
+        for key, col in scene.frame_ids().items()
+    }
     return WorldReport(
         paths,
         mats,
@@ -113,7 +117,7 @@ def world_report(
         relative_to,
         time_info(scene, time),
         _finite(mats),
-        node_list,
+        ids,
         failed,
     )
 

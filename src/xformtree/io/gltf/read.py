@@ -137,6 +137,9 @@ class GltfScene(Scene):
     _mesh_sources: dict[int, GltfMeshSource]
     _dynamic_part: _Animated | None
 
+    def frame_ids(self) -> dict[str, NDArray[np.int64]]:
+        return {"node": self.nodes}
+
     @property
     def frames(self) -> list[Frame]:
         if self._frames is None:
