@@ -9,14 +9,21 @@ from __future__ import annotations
 
 import base64
 import json
-import struct
 from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
-from scipy.spatial import cKDTree
 
+from gltf_hand import (
+    accessor,
+    assert_same_points,
+    image_bytes,
+    load,
+    transformed,
+    unedited_accessors,
+    world_vertices,
+)
 from hand import rx, rz, sc, tr
 from xformtree.assets import edit_asset, plan_losses
 from xformtree.errors import XformtreeError
@@ -38,105 +45,6 @@ STATIC = [
 GENERAL = tr(1.0, -2.0, 0.5) @ rx(30.0) @ sc(2.0, 0.5, 3.0)
 MIRROR = rz(20.0) @ sc(-1.0, 1.0, 1.0)
 TRANSFORM_KEYS = ("matrix", "translation", "rotation", "scale")
-
-# -- hand decoding of glTF (the layout of the glTF 2.0 specification) ----------------------
-
-_DT = {5126: "<f4", 5123: "<u2", 5125: "<u4", 5121: "<u1", 5122: "<i2"}
-_N = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
-
-
-def load(path: Path) -> tuple[dict, list[bytes]]:
-    raw = path.read_bytes()
-    binary = b""
-    if raw[:4] == b"glTF":
-        pos, doc = 12, None
-        while pos < len(raw):
-            size, kind = struct.unpack_from("<II", raw, pos)
-            body = raw[pos + 8 : pos + 8 + size]
-            if kind == 0x4E4F534A:
-                doc = json.loads(body)
-            elif kind == 0x004E4942:
-                binary = body
-            pos += 8 + size
-    else:
-        doc = json.loads(raw.decode("utf-8-sig"))
-    buffers = []
-    for b in doc.get("buffers", []):
-        uri = b.get("uri")
-        if uri is None:
-            buffers.append(binary)
-        elif uri.startswith("data:"):
-            buffers.append(base64.b64decode(uri.split(",", 1)[1]))
-        else:
-            buffers.append((path.parent / uri).read_bytes())
-    return doc, buffers
-
-
-def accessor(doc: dict, buffers: list[bytes], i: int) -> np.ndarray:
-    acc = doc["accessors"][i]
-    view = doc["bufferViews"][acc["bufferView"]]
-    dt = np.dtype(_DT[acc["componentType"]])
-    n = _N[acc["type"]]
-    stride = view.get("byteStride", dt.itemsize * n)
-    base = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
-    data = buffers[view["buffer"]]
-    rows = [
-        np.frombuffer(data, dt, n, base + k * stride) for k in range(acc["count"])
-    ]  # a loop is fine for test-sized accessors
-    out = np.array(rows, dtype=float).reshape(acc["count"], n)
-    if acc.get("normalized") and acc["componentType"] == 5123:
-        out = out / 65535.0
-    return out
-
-
-def image_bytes(doc: dict, buffers: list[bytes]) -> list[tuple[str | None, bytes | str]]:
-    out = []
-    for img in doc.get("images", []):
-        if "bufferView" in img:
-            v = doc["bufferViews"][img["bufferView"]]
-            off = v.get("byteOffset", 0)
-            out.append((img.get("mimeType"), buffers[v["buffer"]][off : off + v["byteLength"]]))
-        else:
-            out.append((img.get("mimeType"), img["uri"]))
-    return out
-
-
-def unedited_accessors(doc: dict, buffers: list[bytes]) -> list[tuple[str, bytes]]:
-    """The accessors a bake keeps (all but POSITION, NORMAL, TANGENT and indices), as
-    (semantic, value bytes), in mesh order."""
-    out = []
-    for mesh in doc.get("meshes", []):
-        for prim in mesh["primitives"]:
-            for name, i in sorted(prim["attributes"].items()):
-                if name not in ("POSITION", "NORMAL", "TANGENT"):
-                    out.append((name, accessor(doc, buffers, i).tobytes()))
-    return out
-
-
-def world_vertices(path: Path) -> np.ndarray:
-    scene = trimesh.load(path, force="scene", process=False)
-    return np.concatenate(
-        [
-            trimesh.transform_points(scene.geometry[g].vertices, scene.graph[n][0])
-            for n in scene.graph.nodes_geometry
-            for g in [scene.graph[n][1]]
-        ]
-    )
-
-
-def transformed(m: np.ndarray, points: np.ndarray) -> np.ndarray:
-    return points @ m[:3, :3].T + m[:3, 3]
-
-
-def assert_same_points(actual: np.ndarray, expected: np.ndarray) -> None:
-    """Same multiset of points to 1e-6 relative (order free: duplicated meshes move)."""
-    assert actual.shape == expected.shape
-    scale = max(1.0, float(np.abs(expected).max()))
-    d, _ = cKDTree(actual).query(expected)
-    assert d.max() <= 1e-6 * scale, d.max()
-    d, _ = cKDTree(expected).query(actual)
-    assert d.max() <= 1e-6 * scale, d.max()
-
 
 # -- static files --------------------------------------------------------------------------
 

@@ -11,14 +11,21 @@ import base64
 import hashlib
 import json
 import shutil
-import struct
 from pathlib import Path
 
 import numpy as np
 import pytest
-import trimesh
-from scipy.spatial.transform import Rotation
 
+from gltf_hand import (
+    assert_close_rel,
+    buffer_bytes,
+    document,
+    skinned_vertices,
+    split_glb,
+    transformed,
+    trs_matrix,
+    world_vertices,
+)
 from hand import rx, sc, tr
 from xformtree.assets import edit_asset, plan_losses
 from xformtree.errors import XformtreeError
@@ -45,105 +52,6 @@ FILES = [
 UP_UNITS = sc(0.01, 0.01, 0.01) @ rx(90.0)
 #: A rotation, a uniform scale and a translation.
 GENERAL = tr(1.0, -2.0, 0.5) @ rx(30.0) @ sc(2.0, 2.0, 2.0)
-
-
-def split_glb(path: Path) -> tuple[dict, bytes | None]:
-    """The JSON and BIN chunk of a .glb (the layout from the glTF 2.0 specification)."""
-    raw = path.read_bytes()
-    assert raw[:4] == b"glTF"
-    pos, doc, binary = 12, None, None
-    while pos < len(raw):
-        size, kind = struct.unpack_from("<II", raw, pos)
-        body = raw[pos + 8 : pos + 8 + size]
-        if kind == 0x4E4F534A:
-            doc = json.loads(body)
-        elif kind == 0x004E4942:
-            binary = body
-        pos += 8 + size
-    assert doc is not None
-    return doc, binary
-
-
-def document(path: Path) -> tuple[dict, bytes | None]:
-    if path.suffix == ".glb":
-        return split_glb(path)
-    return json.loads(path.read_text("utf-8-sig")), None
-
-
-def buffer_bytes(path: Path, doc: dict) -> list[tuple[int, bytes | None]]:
-    """Each buffer's byteLength and its bytes (external files read; data URIs decoded)."""
-    out = []
-    for b in doc.get("buffers", []):
-        uri = b.get("uri")
-        if uri is None:
-            data = None  # the GLB BIN chunk, compared separately
-        elif uri.startswith("data:"):
-            data = base64.b64decode(uri.split(",", 1)[1])
-        else:
-            data = (path.parent / uri).read_bytes()
-        out.append((b["byteLength"], data))
-    return out
-
-
-def trs_matrix(node: dict) -> np.ndarray:
-    """A node's local matrix, from its column-major matrix or scipy's quaternion (x y z w)."""
-    if "matrix" in node:
-        return np.array(node["matrix"], dtype=float).reshape(4, 4).T
-    m = np.eye(4)
-    rot = Rotation.from_quat(node.get("rotation", [0, 0, 0, 1])).as_matrix()
-    m[:3, :3] = rot @ np.diag(node.get("scale", [1, 1, 1]))
-    m[:3, 3] = node.get("translation", [0, 0, 0])
-    return m
-
-
-def world_vertices(path: Path) -> np.ndarray:
-    scene = trimesh.load(path, force="scene", process=False)
-    return np.concatenate(
-        [
-            trimesh.transform_points(scene.geometry[g].vertices, scene.graph[n][0])
-            for n in scene.graph.nodes_geometry
-            for g in [scene.graph[n][1]]
-        ]
-    )
-
-
-def skinned_vertices(path: Path) -> np.ndarray:
-    """World positions of skinned meshes at their authored pose, by hand: the sum over
-    joints of weight · (joint world · inverse bind matrix) · vertex."""
-    from test_assets_gltf_bake import accessor, load
-
-    doc, bufs = load(path)
-    nodes = doc["nodes"]
-    parent = {c: i for i, n in enumerate(nodes) for c in n.get("children", [])}
-
-    def world(i: int) -> np.ndarray:
-        return trs_matrix(nodes[i]) if i not in parent else world(parent[i]) @ trs_matrix(nodes[i])
-
-    out = []
-    for node in nodes:
-        if "skin" not in node:
-            continue
-        skin = doc["skins"][node["skin"]]
-        ibm = accessor(doc, bufs, skin["inverseBindMatrices"]).reshape(-1, 4, 4)
-        joints = [world(j) @ ibm[k].T for k, j in enumerate(skin["joints"])]
-        for prim in doc["meshes"][node["mesh"]]["primitives"]:
-            attrs = prim["attributes"]
-            pos = accessor(doc, bufs, attrs["POSITION"])
-            js = accessor(doc, bufs, attrs["JOINTS_0"]).astype(int)
-            ws = accessor(doc, bufs, attrs["WEIGHTS_0"])
-            for p, jrow, wrow in zip(pos, js, ws, strict=True):
-                mat = sum(w * joints[j] for j, w in zip(jrow, wrow, strict=True))
-                out.append((mat @ np.append(p, 1.0))[:3])
-    return np.array(out)
-
-
-def transformed(m: np.ndarray, points: np.ndarray) -> np.ndarray:
-    return points @ m[:3, :3].T + m[:3, 3]
-
-
-def assert_close_rel(actual: np.ndarray, expected: np.ndarray, msg: str = "") -> None:
-    scale = max(1.0, float(np.abs(expected).max()))
-    np.testing.assert_allclose(actual, expected, rtol=0, atol=1e-6 * scale, err_msg=msg)
 
 
 TRANSFORM_KEYS = ("matrix", "translation", "rotation", "scale")
