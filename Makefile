@@ -23,8 +23,8 @@ demo: $(STAMP)
 	@bash samples/demo.sh $(BIN)
 
 lint: $(STAMP)
-	$(BIN)/ruff check src cli tests bench
-	$(BIN)/ruff format --check --quiet src cli tests bench
+	$(BIN)/ruff check src cli tests bench scripts
+	$(BIN)/ruff format --check --quiet src cli tests bench scripts
 
 # The viewer tests drive a headless Chromium: installed here when missing and root.
 chromium:
