@@ -18,7 +18,7 @@ if TYPE_CHECKING:
     from ...transform.ops import Op
     from .read import UsdScene
 
-__all__ = ["UsdFrame", "UsdPrimMeshSource", "op_order_warnings"]
+__all__ = ["UsdFrame", "UsdPrimMeshSource", "op_order_warnings", "prim_meshes"]
 
 _PASS = "not xformable in USD, passes its parent's transform through"
 
@@ -47,54 +47,63 @@ class UsdPrimMeshSource:
     def load(self, time: float | None = None) -> list[Mesh]:
         """The prim's mesh ([] with a warning when it has no points). Time-sampled points
         at a numeric ``time``; a changing point count is an XformtreeError."""
-        from pxr import UsdGeom
-
-        from ...mesh.usd_mesh import usd_mesh_from_prim
-
-        source = Path(self._scene.source or "")
         prim = self._scene._prims[self._index]
-        if not prim.IsA(UsdGeom.Mesh):
-            return [self._shape(prim, time)]
-        geom = UsdGeom.Mesh(prim)
-        mesh = usd_mesh_from_prim(geom, source)
-        if mesh is None:
-            warnings.warn(
-                f"{source}: {self.prim_path}: the mesh has no points: nothing to write",
-                XformtreeWarning,
-                stacklevel=2,
-            )
-            return []
-        if time is not None:
-            attr = geom.GetPointsAttr()
-            if attr.GetNumTimeSamples() > 0:
-                points = np.asarray(attr.Get(float(time)), dtype=np.float64).reshape(-1, 3)
-                if points.shape[0] != mesh.n_vertices:
-                    raise XformtreeError(
-                        f"the mesh has {points.shape[0]} points at time {time:g} but "
-                        f"{mesh.n_vertices} in its topology (changing topology is not "
-                        "supported)",
-                        file=str(source),
-                        prim=self.prim_path,
-                    )
-                mesh = mesh.replace(vertices=points)
-        return [mesh]
+        return prim_meshes(prim, self._scene.source or "", time)
 
-    def _shape(self, prim: Any, time: float | None) -> Mesh:
-        """A primitive shape's mesh from its attributes (USD's fallbacks where unset)."""
-        from pxr import Usd
 
-        from ...mesh.primitives import GPRIM_TYPES, gprim_mesh
+def prim_meshes(prim: Any, source: str, time: float | None) -> list[Mesh]:
+    """A UsdGeom.Mesh prim's mesh or a primitive shape's tessellation, in the prim's own
+    space, at ``time`` (None: the default time; time-sampled points at a numeric time).
+    [] with a warning for a mesh without points; XformtreeError naming the prim when the
+    point count changes with time or a shape's attributes are bad."""
+    from pxr import UsdGeom
 
-        kind = str(prim.GetTypeName())
-        code = Usd.TimeCode.Default() if time is None else Usd.TimeCode(float(time))
-        attrs = {}
-        for name in GPRIM_TYPES[kind]:
-            attr = prim.GetAttribute(name)
-            attrs[name] = attr.Get(code) if attr else None
-        try:
-            return gprim_mesh(kind, attrs, name=prim.GetName())
-        except XformtreeError as e:
-            raise XformtreeError(e.message, file=self._scene.source, prim=self.prim_path) from None
+    from ...mesh.usd_mesh import usd_mesh_from_prim
+
+    prim_path = str(prim.GetPath())
+    if not prim.IsA(UsdGeom.Mesh):
+        return [_shape(prim, time, source)]
+    geom = UsdGeom.Mesh(prim)
+    mesh = usd_mesh_from_prim(geom, Path(source))
+    if mesh is None:
+        warnings.warn(
+            f"{source}: {prim_path}: the mesh has no points: nothing to write",
+            XformtreeWarning,
+            stacklevel=3,
+        )
+        return []
+    if time is not None:
+        attr = geom.GetPointsAttr()
+        if attr.GetNumTimeSamples() > 0:
+            points = np.asarray(attr.Get(float(time)), dtype=np.float64).reshape(-1, 3)
+            if points.shape[0] != mesh.n_vertices:
+                raise XformtreeError(
+                    f"the mesh has {points.shape[0]} points at time {time:g} but "
+                    f"{mesh.n_vertices} in its topology (changing topology is not "
+                    "supported)",
+                    file=source,
+                    prim=prim_path,
+                )
+            mesh = mesh.replace(vertices=points)
+    return [mesh]
+
+
+def _shape(prim: Any, time: float | None, source: str) -> Mesh:
+    """A primitive shape's mesh from its attributes (USD's fallbacks where unset)."""
+    from pxr import Usd
+
+    from ...mesh.primitives import GPRIM_TYPES, gprim_mesh
+
+    kind = str(prim.GetTypeName())
+    code = Usd.TimeCode.Default() if time is None else Usd.TimeCode(float(time))
+    attrs = {}
+    for name in GPRIM_TYPES[kind]:
+        attr = prim.GetAttribute(name)
+        attrs[name] = attr.Get(code) if attr else None
+    try:
+        return gprim_mesh(kind, attrs, name=prim.GetName())
+    except XformtreeError as e:
+        raise XformtreeError(e.message, file=source, prim=str(prim.GetPath())) from None
 
 
 class UsdFrame(Frame):

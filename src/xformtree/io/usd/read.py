@@ -61,6 +61,7 @@ from ..gcpause import gc_paused
 from .diagnostics import diagnostics, finding_of, layer_finding, tf_error
 from .dynamic import UsdDynamic, projective_mask, projective_text
 from .frames import UsdFrame, UsdPrimMeshSource
+from .instance_meshes import PrototypeMeshSource, drawn_by_instancers
 from .instancers import Instances, add_instances
 from .layers import StageLayers, read_layers
 from .layout import from_gf
@@ -97,11 +98,18 @@ class UsdScene(Scene):
         if self._frames is None:
             parents = self.parents.tolist()
             is_mesh = self._is_mesh.tolist()
+            groups = self._instances.groups
+            hidden = drawn_by_instancers(self._paths, [(g, self._prims[g]) for g, _ in groups])
+            sources: dict[str, PrototypeMeshSource] = {}
             frames: list[Frame] = []
             for i, path in enumerate(self._paths):
                 prim = self._prims[i]
                 if prim is None:  # a PointInstancer instance
-                    frames.append(self._instance_frame(i, path, parents[i]))
+                    proto = self._instances.prototype[i]
+                    if proto not in sources:
+                        sources[proto] = PrototypeMeshSource(self, proto)
+                    mesh = None if i in hidden else sources[proto]
+                    frames.append(self._instance_frame(i, path, parents[i], proto, mesh))
                     continue
                 instance_of = None
                 if prim.IsInstance():
@@ -114,7 +122,9 @@ class UsdScene(Scene):
                         path,
                         parents[i],
                         self._types[i],
-                        mesh=UsdPrimMeshSource(self, i, path) if is_mesh[i] else None,
+                        mesh=UsdPrimMeshSource(self, i, path)
+                        if is_mesh[i] and i not in hidden
+                        else None,
                         instance_of=instance_of,
                         form="usd",
                     )
@@ -122,13 +132,15 @@ class UsdScene(Scene):
             self._frames = frames
         return self._frames
 
-    def _instance_frame(self, i: int, path: str, parent: int) -> Frame:
-        proto = self._instances.prototype[i]
+    def _instance_frame(
+        self, i: int, path: str, parent: int, proto: str, mesh: PrototypeMeshSource | None
+    ) -> Frame:
         return Frame(
             path,
             path.rsplit("/", 1)[-1],
             parent,
             ops=[Op("matrix", self._static[i].copy())],
+            mesh=mesh,
             form="usd-instance",
             note=f"a PointInstancer instance of {proto}: T(position)·R(orientation)·S(scale)"
             "·(the prototype's local), as USD computes it",

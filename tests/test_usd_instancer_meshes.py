@@ -1,0 +1,144 @@
+"""PointInstancer instances carry their prototype's meshes; prototypes below their
+instancer are drawn only through the instances (as USD's imaging draws them).
+
+Expected vertices come from pxr: the Mesh prims' points, each prim's world matrix from
+UsdGeom.XformCache, ``ComputeInstanceTransformsAtTime`` and the instancer's world, all in
+USD's row-vector layout (p' = p · M); the baked files are read back by trimesh.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pxr")
+import trimesh  # noqa: E402
+from pxr import Gf, Usd, UsdGeom, Vt  # noqa: E402
+from scipy.spatial import cKDTree  # noqa: E402
+
+XFT = Path(sys.executable).with_name("xft")
+
+TRIANGLE = [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)]
+
+
+def _mesh(stage: Usd.Stage, path: str, offset: tuple[float, float, float]) -> None:
+    mesh = UsdGeom.Mesh.Define(stage, path)
+    mesh.CreatePointsAttr([Gf.Vec3f(*p) for p in TRIANGLE])
+    mesh.CreateFaceVertexCountsAttr([3])
+    mesh.CreateFaceVertexIndicesAttr([0, 1, 2])
+    mesh.AddTranslateOp().Set(offset)
+
+
+@pytest.fixture
+def forest(tmp_path: Path) -> Path:
+    """/W (translated) / Forest: a PointInstancer of two prototypes below it (under an
+    ``over``), one of which holds a nested PointInstancer of a leaf; time-sampled
+    positions; a stand-alone mesh /W/Rock outside the instancer."""
+    file = tmp_path / "forest.usda"
+    stage = Usd.Stage.CreateNew(str(file))
+    w = UsdGeom.Xform.Define(stage, "/W")
+    w.AddTranslateOp().Set((1.0, 2.0, 3.0))
+    pi = UsdGeom.PointInstancer.Define(stage, "/W/Forest")
+    pi.AddRotateZOp().Set(30.0)
+    stage.OverridePrim("/W/Forest/Protos")
+    tree = UsdGeom.Xform.Define(stage, "/W/Forest/Protos/Tree")
+    tree.AddTranslateOp().Set((0.0, 0.0, 5.0))
+    tree.AddScaleOp().Set((2.0, 2.0, 2.0))
+    _mesh(stage, "/W/Forest/Protos/Tree/Trunk", (0.0, 1.0, 0.0))
+    leaves = UsdGeom.PointInstancer.Define(stage, "/W/Forest/Protos/Tree/Leaves")
+    _mesh(stage, "/W/Forest/Protos/Tree/Leaves/Leaf", (0.5, 0.0, 0.0))
+    leaves.CreatePrototypesRel().SetTargets(["/W/Forest/Protos/Tree/Leaves/Leaf"])
+    leaves.CreateProtoIndicesAttr([0, 0])
+    leaves.CreatePositionsAttr([(0.0, 3.0, 0.0), (0.0, 4.0, 1.0)])
+    bush = UsdGeom.Xform.Define(stage, "/W/Forest/Protos/Bush")
+    bush.AddRotateXOp().Set(90.0)
+    _mesh(stage, "/W/Forest/Protos/Bush/Body", (0.0, 0.0, 0.0))
+    pi.CreatePrototypesRel().SetTargets(["/W/Forest/Protos/Tree", "/W/Forest/Protos/Bush"])
+    pi.CreateProtoIndicesAttr([0, 1, 0])
+    positions = pi.CreatePositionsAttr()
+    positions.Set([(0.0, 0.0, 0.0), (10.0, 0.0, 0.0), (0.0, 10.0, 0.0)])
+    positions.Set([(0.0, 0.0, 0.0), (10.0, 0.0, 0.0), (0.0, 10.0, 0.0)], 0.0)
+    positions.Set([(0.0, 0.0, 0.0), (20.0, 0.0, 0.0), (0.0, 10.0, -4.0)], 10.0)
+    pi.CreateOrientationsAttr(
+        Vt.QuathArray([Gf.Quath(1, 0, 0, 0), Gf.Quath(0.6, 0, 0.8, 0), Gf.Quath(1, 0, 0, 0)])
+    )
+    pi.CreateScalesAttr([(1.0, 1.0, 1.0), (1.0, 3.0, 1.0), (0.5, 0.5, 0.5)])
+    _mesh(stage, "/W/Rock", (7.0, 0.0, 0.0))
+    stage.Save()
+    return file
+
+
+def _world(cache: UsdGeom.XformCache, prim: Usd.Prim) -> np.ndarray:
+    return np.array(cache.GetLocalToWorldTransform(prim))
+
+
+def _instances(prim: Usd.Prim, code: Usd.TimeCode) -> list[tuple[np.ndarray, str]]:
+    inst = UsdGeom.PointInstancer(prim)
+    mats = inst.ComputeInstanceTransformsAtTime(code, code)
+    targets = [str(t) for t in inst.GetPrototypesRel().GetTargets()]
+    indices = inst.GetProtoIndicesAttr().Get(code)
+    return [(np.array(m), targets[k]) for m, k in zip(mats, indices, strict=True)]
+
+
+def expected_vertices(file: Path, time: float | None) -> np.ndarray:
+    """Every drawn vertex in world space, by pxr alone (row vectors)."""
+    stage = Usd.Stage.Open(str(file))
+    code = Usd.TimeCode.Default() if time is None else Usd.TimeCode(time)
+    cache = UsdGeom.XformCache(code)
+    out: list[np.ndarray] = []
+
+    def prototype(root: str, to_world: np.ndarray) -> None:
+        root_prim = stage.GetPrimAtPath(root)
+        to_root = np.linalg.inv(_world(cache, root_prim))
+        it = iter(Usd.PrimRange(root_prim, Usd.TraverseInstanceProxies(Usd.PrimAllPrimsPredicate)))
+        for prim in it:
+            rel = _world(cache, prim) @ to_root
+            if prim.IsA(UsdGeom.PointInstancer):
+                it.PruneChildren()
+                for m, proto in _instances(prim, code):
+                    prototype(proto, m @ rel @ to_world)
+            elif prim.IsA(UsdGeom.Mesh):
+                pts = np.array(UsdGeom.Mesh(prim).GetPointsAttr().Get(), dtype=float)
+                out.append((np.c_[pts, np.ones(len(pts))] @ rel @ to_world)[:, :3])
+
+    forest = stage.GetPrimAtPath("/W/Forest")
+    for m, proto in _instances(forest, code):
+        prototype(proto, m @ _world(cache, forest))
+    rock = stage.GetPrimAtPath("/W/Rock")
+    pts = np.array(UsdGeom.Mesh(rock).GetPointsAttr().Get(), dtype=float)
+    out.append((np.c_[pts, np.ones(3)] @ _world(cache, rock))[:, :3])
+    return np.concatenate(out)
+
+
+@pytest.mark.parametrize("time", [None, 5.0], ids=["default", "t5"])
+def test_instances_are_baked_with_their_prototypes(forest: Path, tmp_path: Path, time) -> None:
+    out = tmp_path / "forest.ply"
+    args = [str(XFT), "apply", str(forest), "--merge", "-o", str(out)]
+    if time is not None:
+        args += ["--time", str(time)]
+    res = subprocess.run(args, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    got = np.asarray(trimesh.load(out, process=False).vertices, dtype=float)
+    want = expected_vertices(forest, time)
+    # two trees of 3 triangles (trunk, 2 leaves), a bush and the rock, 3 vertices each:
+    # no prototype is drawn at its own place
+    assert got.shape == want.shape == ((2 * 3 + 1 + 1) * 3, 3)
+    d, _ = cKDTree(got).query(want)
+    assert d.max() < 1e-5 * max(1.0, np.abs(want).max())  # float32 in the .ply
+    d, _ = cKDTree(want).query(got)
+    assert d.max() < 1e-5 * max(1.0, np.abs(want).max())
+
+
+def test_prototype_frames_keep_their_matrices_but_no_mesh(forest: Path) -> None:
+    from xformtree import load
+
+    scene = load(forest)
+    by_path = {f.path: f for f in scene.frames}
+    assert by_path["/W/Forest/Protos/Tree/Trunk"].mesh is None
+    assert by_path["/W/Rock"].mesh is not None
+    sources = {by_path[f"/W/Forest/instance_{i}"].mesh.label for i in range(3)}
+    assert sources == {"prototype /W/Forest/Protos/Tree", "prototype /W/Forest/Protos/Bush"}
