@@ -72,7 +72,12 @@ def main() -> int:
             print(f"refused {f}: {str(exc)[:160]}")
             continue
         for t, worlds in per_time:
-            worst, count = worst_difference(stage, paths, worlds, t)
+            try:
+                worst, count = worst_difference(stage, paths, worlds, t)
+            except Exception as exc:  # noqa: BLE001 - the reference itself fails
+                unopened += 1
+                print(f"XformCache fails on {f} at time {t}: {str(exc).strip()[:120]}")
+                continue
             if worst > args.tolerance:
                 differ += 1
                 print(f"DIFFERS {f} at time {t}: {worst:.3g} over {count} prims")
@@ -81,7 +86,7 @@ def main() -> int:
     print(
         f"{len(files)} files: {same} (stage, time) pairs equal to XformCache within "
         f"{args.tolerance:g}, {differ} differ, {refused} stages refused, "
-        f"{unopened} that pxr cannot open"
+        f"{unopened} that pxr cannot open or evaluate"
     )
     return 1 if differ else 0
 

@@ -56,6 +56,7 @@ ERROR_CODES = frozenset(
         "missing-op-attribute",
         "usd-warning",
         "unreadable-layer",
+        "bad-point-instancer",
     }
 )
 #: Scene.findings codes that commands print as warnings too (legal, but a command's output

@@ -8,6 +8,7 @@ once per prim; a singular ``!invert!`` gives a NaN local (an error for that prim
 
 from __future__ import annotations
 
+import mmap
 import warnings
 from typing import Any
 
@@ -43,6 +44,21 @@ def projective_text(local: Array) -> str:
     )
 
 
+def _may_author_clips(layer: Any) -> bool:
+    """Whether ``layer`` may author value clips (``clips``, or the older ``clipAssetPaths``
+    and ``clipTemplateAssetPath``), whose layers are not among the stage's used layers
+    until a value is read. A text layer is searched for the word "clip"; a binary (crate)
+    layer stores its tokens compressed, so it may."""
+    if layer.anonymous:
+        return b"clip" in layer.ExportToString().encode()
+    try:
+        with open(layer.realPath, "rb") as f:
+            with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as m:
+                return m[:8] == b"PXR-USDC" or m.find(b"clip") >= 0
+    except (OSError, ValueError):  # inside a package (.usdz), empty, or not a plain file
+        return True
+
+
 class UsdDynamic:
     """The dynamic-local provider of a USD scene: the frames whose ops have time samples
     (found on the first numeric time; none when no layer of the stage has a time sample),
@@ -64,12 +80,17 @@ class UsdDynamic:
         self.xformable = xformable
         self.prims = prims
         self.index: NDArray[np.int64] | None = None
-        self.warned: set[int] = set()
+        self.warned: set[Any] = set()
+        #: instancer frame -> why its instances have no matrices at the last time asked
+        self.instance_errors: dict[int, str] = {}
 
     def _find(self) -> NDArray[np.int64]:
         from pxr import UsdGeom
 
-        if not any(layer.ListAllTimeSamples() for layer in self.stage.GetUsedLayers()):
+        layers = self.stage.GetUsedLayers()
+        if not any(layer.ListAllTimeSamples() for layer in layers) and not any(
+            map(_may_author_clips, layers)
+        ):
             return np.zeros(0, dtype=np.int64)
         samples = UsdGeom.Xformable.GetTimeSamples
         xf = UsdGeom.Xformable
@@ -85,15 +106,27 @@ class UsdDynamic:
         idxs, mats = [idx], [local]
         for g in self.instances.varying:
             frame, rows = self.instances.groups[g]
-            m, _ = instance_locals(self.prims[frame], time, self.file)
-            if len(m) != len(rows):
-                raise XformtreeError(
+            try:
+                m, _ = instance_locals(self.prims[frame], time, self.file)
+            except XformtreeError as e:
+                m, why = np.zeros((0, 4, 4)), f"{e.message} at time {_num(time)}"
+            else:
+                why = (
                     f"PointInstancer has {len(m)} instances at time {_num(time)}, "
-                    f"{len(rows)} at the default time: instance frames are fixed when the stage "
-                    "is read",
-                    file=self.file,
-                    prim=self.paths[frame],
+                    f"{len(rows)} at the default time (instance frames are fixed when the "
+                    "stage is read)"
                 )
+            if len(m) != len(rows):
+                # an error for these instances only (Scene.frame_errors)
+                m = np.full((len(rows), 4, 4), np.nan)
+                self.instance_errors[frame] = why
+                if not len(rows) and (frame, time) not in self.warned:
+                    self.warned.add((frame, time))
+                    warnings.warn(
+                        XformtreeWarning(f"{self.file}: {self.paths[frame]}: {why}"), stacklevel=3
+                    )
+            else:
+                self.instance_errors.pop(frame, None)
             idxs.append(rows)
             mats.append(m)
         return np.concatenate(idxs), np.concatenate(mats)

@@ -106,12 +106,15 @@ def instance_locals(prim: Any, time: float | None, file: str) -> tuple[Array, li
 
 class Instances:
     """Where the instance frames are: per instancer, its frame index and its instances'
-    frame indices (consecutive); per instance frame, its prototype path."""
+    frame indices (consecutive); per instance frame, its prototype path; the instancers
+    whose arrays USD cannot use at the default time (path, reason): they have no instance
+    frames, as USD computes no instances for them."""
 
     def __init__(self) -> None:
         self.groups: list[tuple[int, NDArray[np.int64]]] = []
         self.prototype: dict[int, str] = {}
         self.varying: list[int] = []  # positions in ``groups`` whose arrays have samples
+        self.failed: list[tuple[str, str]] = []
 
 
 def add_instances(
@@ -130,7 +133,14 @@ def add_instances(
     where = [i for i, t in enumerate(types) if t == "PointInstancer"]
     if not where:
         return paths, parents, prims, types, local, resets, found
-    extra = {i: instance_locals(prims[i], None, file) for i in where}
+    extra: dict[int, tuple[Array, list[str]]] = {}
+    for i in where:
+        try:
+            extra[i] = instance_locals(prims[i], None, file)
+        except XformtreeError as e:
+            found.failed.append((paths[i], e.message))
+    if not extra:
+        return paths, parents, prims, types, local, resets, found
     depth = [0] * len(paths)
     for i, p in enumerate(parents):
         depth[i] = depth[p] + 1 if p >= 0 else 0

@@ -89,6 +89,7 @@ class UsdScene(Scene):
     _types: list[str]
     _resets: NDArray[np.bool_]
     _instances: Instances
+    _usd_dynamic: UsdDynamic
     _xformable: NDArray[np.bool_]
     _is_mesh: NDArray[np.bool_]
     _sampled: NDArray[np.bool_] | None = None
@@ -172,7 +173,8 @@ class UsdScene(Scene):
         out: dict[int, str] = {}
         for i in bad.tolist():
             if self._prims[i] is None:
-                out[i] = "PointInstancer instance matrix is not finite"
+                why = self._usd_dynamic.instance_errors.get(int(self.parents[i]))
+                out[i] = why or "PointInstancer instance matrix is not finite"
                 continue
             with diagnostics(self.source or "", self._paths[i]):
                 err = _bad_local_error(
@@ -438,6 +440,9 @@ def _scene_of(stage: Any, file: str, warnings: list[str], layers: StageLayers) -
         file, paths, parents, prims, types, local, resets
     )
     up, mpu, found = _stage_metadata(stage, file)
+    for path, reason in instances.failed:
+        text = f"{reason} at the default time: no instance frames (USD computes none)"
+        found.append(Finding("bad-point-instancer", text, path, file))
     for i in np.flatnonzero(projective_mask(local)).tolist():
         found.append(Finding("projective-matrix", projective_text(local[i]), paths[i], file))
     seen: set[str] = set()
@@ -461,7 +466,7 @@ def _scene_of(stage: Any, file: str, warnings: list[str], layers: StageLayers) -
         source=file,
         findings=findings,
         compose_parents=compose,
-        dynamic=UsdDynamic(file, stage, paths, prims, is_xformable, instances),
+        dynamic=(dynamic := UsdDynamic(file, stage, paths, prims, is_xformable, instances)),
         projective=np.ones(len(paths), dtype=bool),  # XformCache's locals, checked here
     )
     scene.stage = stage
@@ -475,6 +480,7 @@ def _scene_of(stage: Any, file: str, warnings: list[str], layers: StageLayers) -
     )
     scene._prims = prims
     scene._instances = instances
+    scene._usd_dynamic = dynamic
     scene._types = types
     scene._resets = reset
     scene._xformable, scene._is_mesh = is_xformable, is_mesh

@@ -1,5 +1,7 @@
-"""PointInstancer instances carry their prototype's meshes; prototypes below their
-instancer are drawn only through the instances (as USD's imaging draws them).
+"""USD as it is found, more of it: PointInstancer instances carry their prototype's meshes
+and prototypes below their instancer are drawn only through the instances (as USD's
+imaging draws them); instancers USD computes no instances for are warnings; ops animated
+by value clips follow the clips.
 
 Expected vertices come from pxr: the Mesh prims' points, each prim's world matrix from
 UsdGeom.XformCache, ``ComputeInstanceTransformsAtTime`` and the instancer's world, all in
@@ -142,3 +144,125 @@ def test_prototype_frames_keep_their_matrices_but_no_mesh(forest: Path) -> None:
     assert by_path["/W/Rock"].mesh is not None
     sources = {by_path[f"/W/Forest/instance_{i}"].mesh.label for i in range(3)}
     assert sources == {"prototype /W/Forest/Protos/Tree", "prototype /W/Forest/Protos/Bush"}
+
+
+# --- instancers USD computes no instances for --------------------------------------------
+
+
+def test_an_instancer_usd_cannot_use_has_no_instances_and_a_warning(tmp_path: Path) -> None:
+    """positions without a value at the default time (only time samples) or fewer
+    positions than protoIndices: ComputeInstanceTransformsAtTime computes nothing there;
+    the stage still reads, the good instancer has its instances."""
+    file = tmp_path / "bad.usda"
+    stage = Usd.Stage.CreateNew(str(file))
+    _mesh(stage, "/Proto", (0.0, 0.0, 0.0))
+    good = UsdGeom.PointInstancer.Define(stage, "/Good")
+    good.CreatePrototypesRel().SetTargets(["/Proto"])
+    good.CreateProtoIndicesAttr([0, 0])
+    good.CreatePositionsAttr([(1.0, 0.0, 0.0), (2.0, 0.0, 0.0)])
+    short = UsdGeom.PointInstancer.Define(stage, "/Short")
+    short.CreatePrototypesRel().SetTargets(["/Proto"])
+    short.CreateProtoIndicesAttr([0, 0, 0])
+    short.CreatePositionsAttr([(1.0, 0.0, 0.0)])
+    sampled = UsdGeom.PointInstancer.Define(stage, "/Sampled")
+    sampled.CreatePrototypesRel().SetTargets(["/Proto"])
+    sampled.CreateProtoIndicesAttr([0])
+    sampled.CreatePositionsAttr().Set([(5.0, 0.0, 0.0)], 1.0)
+    stage.Save()
+    code = Usd.TimeCode.Default()
+    for path, count in (("/Good", 2), ("/Short", 0), ("/Sampled", 0)):
+        inst = UsdGeom.PointInstancer(stage.GetPrimAtPath(path))
+        assert len(inst.ComputeInstanceTransformsAtTime(code, code)) == count
+
+    res = subprocess.run(
+        [str(XFT), "world", str(file), "/**/instance_*"], capture_output=True, text=True
+    )
+    assert res.returncode == 0, res.stderr
+    assert "/Good/instance_0" in res.stdout and "/Good/instance_1" in res.stdout
+    assert "/Short/instance" not in res.stdout and "/Sampled/instance" not in res.stdout
+    assert "/Short: PointInstancer positions has 1 values for 3 protoIndices" in res.stderr
+    assert "/Sampled: PointInstancer positions has 0 values for 1 protoIndices" in res.stderr
+    assert "Traceback" not in res.stderr
+    res = subprocess.run([str(XFT), "check", str(file)], capture_output=True, text=True)
+    assert res.returncode == 1, res.stdout + res.stderr
+    errors = [line for line in res.stdout.splitlines() if ": error: " in line]
+    assert len(errors) == 2 and all("no instance frames" in line for line in errors), errors
+
+
+# --- value clips ----------------------------------------------------------------------------
+
+
+def test_ops_animated_by_value_clips_follow_the_clips(tmp_path: Path) -> None:
+    """With a manifest, the clip layer is not among the stage's layers until a value is
+    read from it; the world matrices at numeric times still equal XformCache's."""
+    (tmp_path / "clip.usda").write_text(
+        "#usda 1.0\n"
+        'def Xform "W"\n{\n'
+        "    double3 xformOp:translate.timeSamples = { 0: (0, 0, 0), 10: (10, 0, 4) }\n}\n"
+    )
+    (tmp_path / "manifest.usda").write_text(
+        '#usda 1.0\nover "W"\n{\n    double3 xformOp:translate\n}\n'
+    )
+    root = tmp_path / "root.usda"
+    root.write_text(
+        "#usda 1.0\n"
+        'def Xform "W" (\n'
+        "    clips = {\n"
+        "        dictionary default = {\n"
+        "            double2[] active = [(0, 0)]\n"
+        "            asset[] assetPaths = [@./clip.usda@]\n"
+        "            asset manifestAssetPath = @./manifest.usda@\n"
+        '            string primPath = "/W"\n'
+        "            double2[] times = [(0, 0), (10, 10)]\n"
+        "        }\n"
+        "    }\n"
+        ")\n{\n"
+        "    double3 xformOp:translate\n"
+        '    uniform token[] xformOpOrder = ["xformOp:translate"]\n'
+        '    def Xform "Child"\n    {\n'
+        "        double3 xformOp:translate = (0, 1, 0)\n"
+        '        uniform token[] xformOpOrder = ["xformOp:translate"]\n'
+        "    }\n}\n"
+    )
+    from xformtree import load
+
+    scene = load(root)
+    stage = Usd.Stage.Open(str(root))
+    for t in (0.0, 2.5, 10.0, 13.0):
+        cache = UsdGeom.XformCache(Usd.TimeCode(t))
+        want = [
+            np.array(cache.GetLocalToWorldTransform(stage.GetPrimAtPath(p))).T
+            for p in ("/W", "/W/Child")
+        ]
+        got = scene.world(t)[[scene.index("/W"), scene.index("/W/Child")]]
+        np.testing.assert_allclose(got, np.array(want), atol=1e-12, err_msg=f"time {t}")
+    assert np.array(want)[0][0, 3] == 10.0  # the clip moves /W: the test can fail
+
+
+def test_instances_whose_count_changes_fail_alone_at_that_time(tmp_path: Path) -> None:
+    """Instance frames are fixed when the stage is read (2 here); at a time where USD
+    computes 3, those instances are errors, every other prim prints (exit 1)."""
+    file = tmp_path / "varying.usda"
+    stage = Usd.Stage.CreateNew(str(file))
+    _mesh(stage, "/Proto", (0.0, 0.0, 0.0))
+    pi = UsdGeom.PointInstancer.Define(stage, "/PI")
+    pi.CreatePrototypesRel().SetTargets(["/Proto"])
+    indices, positions = pi.CreateProtoIndicesAttr(), pi.CreatePositionsAttr()
+    indices.Set([0, 0])
+    positions.Set([(1.0, 0.0, 0.0), (2.0, 0.0, 0.0)])
+    indices.Set([0, 0, 0], 5.0)
+    positions.Set([(1.0, 0.0, 0.0), (2.0, 0.0, 0.0), (3.0, 0.0, 0.0)], 5.0)
+    other = UsdGeom.Xform.Define(stage, "/Other")
+    other.AddTranslateOp().Set((0.0, 7.0, 0.0))
+    stage.Save()
+    code = Usd.TimeCode(5.0)
+    assert len(pi.ComputeInstanceTransformsAtTime(code, code)) == 3
+
+    args = [str(XFT), "world", str(file), "--time", "5", "--format", "csv"]
+    res = subprocess.run(args, capture_output=True, text=True)
+    assert res.returncode == 1, res.stderr
+    assert "PointInstancer has 3 instances at time 5, 2 at the default time" in res.stderr
+    rows = {line.split(",")[0]: line.split(",")[1:] for line in res.stdout.splitlines()[1:]}
+    assert "/PI/instance_0" not in rows and "/PI/instance_1" not in rows
+    assert [float(v) for v in rows["/Other"]][7] == 7.0  # m13: the y translation
+    assert "Traceback" not in res.stderr
