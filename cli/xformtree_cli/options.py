@@ -37,6 +37,7 @@ __all__ = [
     "variant_option",
     "rotation_options",
     "scene_argument",
+    "scene_command",
     "time_option",
     "usd_layout_option",
 ]
@@ -265,6 +266,39 @@ def scene_argument(f: F) -> F:
     """``SCENE``: the scene file (a missing file is a data error, exit 1), with the
     reader options of robot and glTF scenes (:func:`robot_options`) and USD variants."""
     return robot_options(variant_option(click.argument("scene", metavar="SCENE")(f)))
+
+
+def scene_command(
+    name: str,
+    *,
+    formats: tuple[str, ...] = FORMATS,
+    order: bool = False,
+    usd_layout: bool = False,
+    precision: bool = True,
+    rounded: bool = True,
+) -> Callable[[F], click.Command]:
+    """The decorator of a command that reads one scene: ``SCENE`` (:func:`scene_argument`)
+    first, then the command's own arguments and options (the decorators below this one),
+    then as asked --order, --usd-layout, and always --time, --format (``formats``,
+    ``rounded``: see :func:`format_option`), --precision unless ``precision=False``, and
+    --debug, in that order in the help."""
+
+    def decorate(f: F) -> click.Command:
+        own = list(getattr(f, "__click_params__", []))
+        f.__click_params__ = []  # type: ignore[attr-defined]
+        f = debug_option(f)
+        if precision:
+            f = precision_option(f)
+        f = format_option(f, choices=formats, rounded=rounded)
+        f = time_option(f)
+        if usd_layout:
+            f = usd_layout_option(f)
+        if order:
+            f = euler_order_option(f)
+        f.__click_params__ += own  # type: ignore[attr-defined]
+        return click.command(name, cls=Command)(scene_argument(f))
+
+    return decorate
 
 
 def _check_variants(

@@ -10,9 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-import click
-
-from ..options import Command, debug_option, format_option, scene_argument, time_option
+from ..options import scene_command
 from ..render import format as _format
 from ..render.output import write
 from ..render.scene import join_lines
@@ -20,11 +18,7 @@ from ..render.scene import join_lines
 __all__ = ["check"]
 
 
-@click.command("check", cls=Command)
-@scene_argument
-@time_option
-@format_option(choices=("text", "json"), rounded=False)
-@debug_option
+@scene_command("check", formats=("text", "json"), precision=False, rounded=False)
 def check(scene: str, time: float | None, fmt: str) -> int:
     """Validate SCENE (YAML or a USD stage): errors (a file that does not load — unknown
     parent or prototype, cycles, duplicate names, non-finite or singular matrix ops — missing

@@ -10,30 +10,15 @@ from __future__ import annotations
 
 import click
 
-from ..options import (
-    Command,
-    debug_option,
-    format_option,
-    load_scene,
-    precision_option,
-    scene_argument,
-    time_option,
-    usd_layout_option,
-)
+from ..options import load_scene, scene_command
 from ..render.chain import render_chain
 from ..render.output import write
 
 __all__ = ["explain"]
 
 
-@click.command("explain", cls=Command)
-@scene_argument
+@scene_command("explain", formats=("text", "json"), usd_layout=True)
 @click.argument("path", metavar="PATH")
-@usd_layout_option
-@time_option
-@format_option(choices=("text", "json"))
-@precision_option
-@debug_option
 def explain(
     scene: str, path: str, usd_layout: bool, time: float | None, fmt: str, precision: int
 ) -> None:

@@ -15,15 +15,7 @@ from typing import Any
 
 import click
 
-from ..options import (
-    Command,
-    debug_option,
-    format_option,
-    load_scene,
-    precision_option,
-    scene_argument,
-    time_option,
-)
+from ..options import load_scene, scene_command
 from ..render import format as _format
 from ..render.output import write
 
@@ -51,8 +43,7 @@ def _stdin_source() -> Any:
         return sys.stdin.buffer
 
 
-@click.command("points", cls=Command)
-@scene_argument
+@scene_command("points")
 @click.option(
     "--from",
     "from_path",
@@ -78,10 +69,6 @@ def _stdin_source() -> Any:
     default=None,
     help="Read rows from FILE instead of stdin.",
 )
-@time_option
-@format_option
-@precision_option
-@debug_option
 @click.pass_context
 def points(
     ctx: click.Context,

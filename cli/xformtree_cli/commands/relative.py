@@ -5,33 +5,16 @@ from __future__ import annotations
 
 import click
 
-from ..options import (
-    Command,
-    debug_option,
-    euler_order_option,
-    format_option,
-    load_scene,
-    precision_option,
-    scene_argument,
-    time_option,
-    usd_layout_option,
-)
+from ..options import load_scene, scene_command
 from ..render.output import write
 from ..render.scene import render_relative, warn_decomposition
 
 __all__ = ["relative"]
 
 
-@click.command("relative", cls=Command)
-@scene_argument
+@scene_command("relative", order=True, usd_layout=True)
 @click.argument("from_path", metavar="FROM")
 @click.argument("to_path", metavar="TO")
-@euler_order_option
-@usd_layout_option
-@time_option
-@format_option
-@precision_option
-@debug_option
 def relative(
     scene: str,
     from_path: str,

@@ -4,30 +4,15 @@ from __future__ import annotations
 
 import click
 
-from ..options import (
-    Command,
-    debug_option,
-    euler_order_option,
-    format_option,
-    load_scene,
-    precision_option,
-    scene_argument,
-    time_option,
-)
+from ..options import load_scene, scene_command
 from ..render.output import write
 from ..render.tree import render_tree
 
 __all__ = ["tree"]
 
 
-@click.command("tree", cls=Command)
-@scene_argument
+@scene_command("tree", order=True)
 @click.option("--world", "with_world", is_flag=True, help="Also show world translate/rotate.")
-@euler_order_option
-@time_option
-@format_option
-@precision_option
-@debug_option
 def tree(
     scene: str, with_world: bool, order: str, time: float | None, fmt: str, precision: int
 ) -> None:

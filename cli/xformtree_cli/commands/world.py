@@ -4,17 +4,7 @@ from __future__ import annotations
 
 import click
 
-from ..options import (
-    Command,
-    debug_option,
-    euler_order_option,
-    format_option,
-    load_scene,
-    precision_option,
-    scene_argument,
-    time_option,
-    usd_layout_option,
-)
+from ..options import load_scene, scene_command
 from ..render.output import write
 from ..render.scene import render_world, warn_decomposition
 
@@ -24,8 +14,7 @@ __all__ = ["world"]
 # --- the command -------------------------------------------------------------------------
 
 
-@click.command("world", cls=Command)
-@scene_argument
+@scene_command("world", order=True, usd_layout=True)
 @click.argument("patterns", nargs=-1, metavar="[PATH]...")
 @click.option(
     "--relative-to",
@@ -45,12 +34,6 @@ __all__ = ["world"]
     help="Robots: read a header of joint names and rows of joint values from stdin and "
     "stream the poses of the PATH links per row (csv path,m00..m33; text; JSON Lines).",
 )
-@euler_order_option
-@usd_layout_option
-@time_option
-@format_option
-@precision_option
-@debug_option
 def world(
     scene: str,
     patterns: tuple[str, ...],
