@@ -208,85 +208,117 @@ def _traverse(
     """Depth-first walk: paths, parents, prims, type names, GfMatrix4d locals and reset
     flags of the frames: the xformable prims, and the other prims on the way to one (a
     Scope above an Xform: an identity frame, so every frame's parent is its prim's parent).
-    One Python step per prim and a few pxr calls each (its name, type name, local matrix
-    and reset flag); no per-op work.
+
+    Batched: one traversal gathers the prims and their depths; type names, names and the
+    locals are each one list comprehension of pxr calls (no per-prim Python logic); the
+    tree (parents, which pass-through prims are kept, paths) is built with numpy.
 
     ``UsdGeom.Xformable.GetLocalTransformation`` rather than XformCache's: the same
     matrix, but it warns about an xformOpOrder entry without an attribute (XformCache skips
-    it silently), and that warning is passed on."""
-    from pxr import Gf, Tf, Usd, UsdGeom
+    it silently), and that warning is passed on; finding those entries otherwise costs
+    more per prim than the difference."""
+    from pxr import Gf, Usd, UsdGeom
 
-    xformable_of = UsdGeom.Xformable
-    identity = Gf.Matrix4d(1.0)
-    nan = Gf.Matrix4d(float("nan"))
     it = iter(Usd.PrimRange.PreAndPostVisit(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()))
     post = it.IsPostVisit
-    next(it)  # the pseudo-root
+    visits = [(prim, post()) for prim in it]
+    is_post = np.fromiter((v[1] for v in visits), dtype=bool, count=len(visits))
+    level = np.cumsum(np.where(is_post, -1, 1))
+    depth = (level[~is_post] - 1)[1:]  # roots at depth 1; the pseudo-root dropped
+    all_prims = [v[0] for v in visits if not v[1]][1:]
+    del visits
+    if not all_prims:
+        return [], [], [], [], [], []
+    all_types = [p.GetTypeName() for p in all_prims]
     xformable: dict[str, bool] = {}
-    # One entry per prim from the pseudo-root down to the current one: its path, its frame
-    # index (-2 while it is a non-xformable prim without an xformable descendant so far),
-    # the prim and its type name. The pending (-2) entries are always a suffix.
-    stack_path = [""]
-    stack_frame = [-1]
-    stack_prim: list[Any] = [None]
-    stack_type = [""]
-    first_pending = 0  # index of the first pending entry, 0 for none
+    for t, p in zip(all_types, all_prims, strict=True):
+        if t not in xformable:  # one IsA per type name (fallback types are stage-wide)
+            xformable[t] = bool(p.IsA(UsdGeom.Xformable))
+    is_xf = np.fromiter((xformable[t] for t in all_types), dtype=bool, count=len(all_types))
+    parent = _parents_of(depth)
+    keep = _with_ancestors(is_xf, parent, depth)
+    kept = np.flatnonzero(keep)
+    new_index = np.full(len(keep), -1, dtype=np.int64)
+    new_index[kept] = np.arange(len(kept))
+    kept_parent = parent[kept]
+    parents = np.where(kept_parent >= 0, new_index[np.maximum(kept_parent, 0)], -1).tolist()
+    kept_list = kept.tolist()
+    prims = [all_prims[i] for i in kept_list]
+    types = [all_types[i] for i in kept_list]
+    del all_prims, all_types
     paths: list[str] = []
-    parents: list[int] = []
-    prims: list[Any] = []
-    types: list[str] = []
-    mats: list[Any] = []
-    resets: list[bool] = []
-    path = ""
+    for prim, par in zip(prims, parents, strict=True):
+        paths.append((paths[par] if par >= 0 else "") + "/" + prim.GetName())
+    kept_xf = is_xf[kept]
+    if kept_xf.all():
+        mats, resets = _locals(prims, paths)
+    else:
+        xf_index = np.flatnonzero(kept_xf).tolist()
+        xf_mats, xf_resets = _locals([prims[i] for i in xf_index], [paths[i] for i in xf_index])
+        mats = [Gf.Matrix4d(1.0)] * len(prims)
+        resets = [False] * len(prims)
+        for i, m, r in zip(xf_index, xf_mats, xf_resets, strict=True):
+            mats[i] = m
+            resets[i] = r
+    return paths, parents, prims, types, mats, resets
+
+
+def _parents_of(depth: NDArray[np.int64]) -> NDArray[np.int64]:
+    """The parent index of each node of a depth-first (pre-order) listing with ``depth``
+    (1 for roots): the last node before it one level up; -1 for roots."""
+    n = len(depth)
+    parent = np.full(n, -1, dtype=np.int64)
+    by_depth = np.argsort(depth, kind="stable")  # grouped by depth, pre-order in each group
+    starts = np.searchsorted(depth[by_depth], np.arange(1, int(depth.max()) + 2))
+    for d in range(2, int(depth.max()) + 1):
+        above = by_depth[starts[d - 2] : starts[d - 1]]
+        here = by_depth[starts[d - 1] : starts[d]]
+        parent[here] = above[np.searchsorted(above, here) - 1]
+    return parent
+
+
+def _with_ancestors(
+    mask: NDArray[np.bool_], parent: NDArray[np.int64], depth: NDArray[np.int64]
+) -> NDArray[np.bool_]:
+    """``mask`` with every ancestor of a marked node marked too (deepest level first)."""
+    out = mask.copy()
+    by_depth = np.argsort(depth, kind="stable")
+    starts = np.searchsorted(depth[by_depth], np.arange(1, int(depth.max()) + 2))
+    for d in range(int(depth.max()), 1, -1):
+        here = by_depth[starts[d - 1] : starts[d]]
+        out[parent[here[out[here]]]] = True
+    return out
+
+
+def _locals(prims: list[Any], paths: list[str]) -> tuple[list[Any], list[bool]]:
+    """GfMatrix4d locals and reset flags of xformable prims at the default time: a NaN
+    matrix for a singular ``!invert!`` op (an error for that prim only); _PrimError for
+    an invalid op."""
+    from pxr import Gf, Tf, UsdGeom
+
+    xfs = [UsdGeom.Xformable(p) for p in prims]
     try:
-        for prim in it:
-            if post():
-                stack_path.pop()
-                stack_frame.pop()
-                stack_prim.pop()
-                stack_type.pop()
-                if first_pending >= len(stack_path):
-                    first_pending = 0
-                continue
-            path = stack_path[-1] + "/" + prim.GetName()
-            type_name = prim.GetTypeName()
-            stack_path.append(path)
-            stack_prim.append(prim)
-            stack_type.append(type_name)
-            is_xf = xformable.get(type_name)
-            if is_xf is None:  # one IsA per type name (fallback types are stage-wide)
-                is_xf = xformable[type_name] = bool(prim.IsA(UsdGeom.Xformable))
-            if not is_xf:
-                stack_frame.append(-2)
-                if not first_pending:
-                    first_pending = len(stack_frame) - 1
-                continue
-            if first_pending:  # its non-xformable ancestors become identity frames
-                for j in range(first_pending, len(stack_frame)):
-                    stack_frame[j] = len(paths)
-                    parents.append(stack_frame[j - 1])
-                    paths.append(stack_path[j])
-                    prims.append(stack_prim[j])
-                    types.append(stack_type[j])
-                    mats.append(identity)
-                    resets.append(False)
-                first_pending = 0
-            stack_frame.append(len(paths))
-            parents.append(stack_frame[-2])
-            paths.append(path)
-            prims.append(prim)
-            types.append(type_name)
-            xf = xformable_of(prim)
+        mats = [x.GetLocalTransformation() for x in xfs]
+    except Tf.ErrorException:  # again one by one: which prim, and is it only singular?
+        nan = Gf.Matrix4d(float("nan"))
+        mats = []
+        for x, path in zip(xfs, paths, strict=True):
             try:
-                mats.append(xf.GetLocalTransformation())
+                mats.append(x.GetLocalTransformation())
             except Tf.ErrorException as e:
                 if "singular" not in str(e):  # an invalid op: the stage is not readable
-                    raise
-                mats.append(nan)  # a singular !invert! op: an error for this prim only
-            resets.append(xf.GetResetXformStack())
-    except Tf.ErrorException as e:  # an invalid op: name the prim
-        raise _PrimError(path, e) from None
-    return paths, parents, prims, types, mats, resets
+                    raise _PrimError(path, e) from None
+                mats.append(nan)
+    try:
+        resets = [x.GetResetXformStack() for x in xfs]
+    except Tf.ErrorException:
+        resets = []
+        for x, path in zip(xfs, paths, strict=True):
+            try:
+                resets.append(x.GetResetXformStack())
+            except Tf.ErrorException as e:
+                raise _PrimError(path, e) from None
+    return mats, resets
 
 
 class _PrimError(Exception):
