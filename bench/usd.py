@@ -40,8 +40,8 @@ from pxr import Gf, Sdf, Usd, UsdGeom  # noqa: E402
 
 from xformtree.io.gcpause import gc_paused  # noqa: E402
 from xformtree.io.usd import read as usdscene  # noqa: E402
-from xformtree.io.usd.diagnostics import diagnostics  # noqa: E402
 from xformtree.io.usd.layout import from_gf  # noqa: E402
+from xformtree.io.usd.walk import walk_stage  # noqa: E402
 from xformtree.scene.check import check_scene  # noqa: E402
 
 ROOTS = 8
@@ -138,8 +138,7 @@ def breakdown(path: Path) -> dict[str, float]:
     out["open"] = time.perf_counter() - t0
     with gc_paused():
         t0 = time.perf_counter()
-        with diagnostics(str(path)):
-            paths, parents, prims, types, mats, resets = usdscene._traverse(stage)
+        (paths, parents, prims, types, mats, resets), _ = walk_stage(stage, str(path))
         out["traversal (pxr calls per prim)"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         local = from_gf(mats)

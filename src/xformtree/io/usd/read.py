@@ -12,12 +12,13 @@ What a stage becomes
   descendant is a frame too, with an identity local (it passes its parent's transform
   through, as USD), so every frame's parent is its prim's parent and paths are the real
   prim paths; other non-xformable prims (materials, shaders…) are not frames.
-- Locals: one pxr call per prim (``UsdGeom.XformCache.GetLocalTransformation``, which also
-  says whether the prim has ``!resetXformStack!``), at ``Usd.TimeCode.Default()``. World
-  matrices are composed by :mod:`xformtree.scene.compose`; a prim that resets the xform stack has
-  compose parent -1 (its world matrix is its local, as USD). Prims whose ops have time
-  samples are re-evaluated at each numeric ``time`` (``Scene.local(time)``); ``time=None``
-  is USD's default time code, where an op with only time samples contributes nothing.
+- Locals: ``UsdGeom.Xformable.GetLocalTransformation`` and ``GetResetXformStack`` per
+  prim, batched (:mod:`xformtree.io.usd.walk`; a prototype's prims evaluated once for all
+  its instances), at ``Usd.TimeCode.Default()``. World matrices are composed by
+  :mod:`xformtree.scene.compose`; a prim that resets the xform stack has compose parent -1
+  (its world matrix is its local, as USD). Prims whose ops have time samples are
+  re-evaluated at each numeric ``time`` (``Scene.local(time)``); ``time=None`` is USD's
+  default time code, where an op with only time samples contributes nothing.
 - Frame ops (for ``explain``, ``check`` and writers, read on first access):
   :class:`~xformtree.io.usd.ops.UsdOp`, one per ``xformOpOrder`` entry, with its full name,
   op type, precision and value; frames are :class:`~xformtree.io.usd.frames.UsdFrame`.
@@ -65,6 +66,7 @@ from .instancers import Instances, add_instances
 from .layers import StageLayers, read_layers
 from .layout import from_gf
 from .ops import KIND, UsdOp, read_ops, usd_orient_quat, value_text
+from .walk import PROXY, PrimError, PrimList, walk_stage
 
 __all__ = [
     "UsdFrame",
@@ -84,7 +86,7 @@ class UsdScene(Scene):
     :class:`UsdFrame` objects built on first access."""
 
     stage: Any
-    _prims: list[Any]
+    _prims: PrimList
     _types: list[str]
     _resets: NDArray[np.bool_]
     _instances: Instances
@@ -202,146 +204,22 @@ def _open_stage(file: str) -> tuple[Any, list[str]]:
     return stage, diags.warnings
 
 
-def _traverse(
-    stage: Any,
-) -> tuple[list[str], list[int], list[Any], list[str], list[Any], list[bool]]:
-    """Depth-first walk: paths, parents, prims, type names, GfMatrix4d locals and reset
-    flags of the frames: the xformable prims, and the other prims on the way to one (a
-    Scope above an Xform: an identity frame, so every frame's parent is its prim's parent).
-
-    Batched: one traversal gathers the prims and their depths; type names, names and the
-    locals are each one list comprehension of pxr calls (no per-prim Python logic); the
-    tree (parents, which pass-through prims are kept, paths) is built with numpy.
-
-    ``UsdGeom.Xformable.GetLocalTransformation`` rather than XformCache's: the same
-    matrix, but it warns about an xformOpOrder entry without an attribute (XformCache skips
-    it silently), and that warning is passed on; finding those entries otherwise costs
-    more per prim than the difference."""
-    from pxr import Gf, Usd, UsdGeom
-
-    it = iter(Usd.PrimRange.PreAndPostVisit(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()))
-    post = it.IsPostVisit
-    visits = [(prim, post()) for prim in it]
-    is_post = np.fromiter((v[1] for v in visits), dtype=bool, count=len(visits))
-    level = np.cumsum(np.where(is_post, -1, 1))
-    depth = (level[~is_post] - 1)[1:]  # roots at depth 1; the pseudo-root dropped
-    all_prims = [v[0] for v in visits if not v[1]][1:]
-    del visits
-    if not all_prims:
-        return [], [], [], [], [], []
-    all_types = [p.GetTypeName() for p in all_prims]
-    xformable: dict[str, bool] = {}
-    for t, p in zip(all_types, all_prims, strict=True):
-        if t not in xformable:  # one IsA per type name (fallback types are stage-wide)
-            xformable[t] = bool(p.IsA(UsdGeom.Xformable))
-    is_xf = np.fromiter((xformable[t] for t in all_types), dtype=bool, count=len(all_types))
-    parent = _parents_of(depth)
-    keep = _with_ancestors(is_xf, parent, depth)
-    kept = np.flatnonzero(keep)
-    new_index = np.full(len(keep), -1, dtype=np.int64)
-    new_index[kept] = np.arange(len(kept))
-    kept_parent = parent[kept]
-    parents = np.where(kept_parent >= 0, new_index[np.maximum(kept_parent, 0)], -1).tolist()
-    kept_list = kept.tolist()
-    prims = [all_prims[i] for i in kept_list]
-    types = [all_types[i] for i in kept_list]
-    del all_prims, all_types
-    paths: list[str] = []
-    for prim, par in zip(prims, parents, strict=True):
-        paths.append((paths[par] if par >= 0 else "") + "/" + prim.GetName())
-    kept_xf = is_xf[kept]
-    if kept_xf.all():
-        mats, resets = _locals(prims, paths)
-    else:
-        xf_index = np.flatnonzero(kept_xf).tolist()
-        xf_mats, xf_resets = _locals([prims[i] for i in xf_index], [paths[i] for i in xf_index])
-        mats = [Gf.Matrix4d(1.0)] * len(prims)
-        resets = [False] * len(prims)
-        for i, m, r in zip(xf_index, xf_mats, xf_resets, strict=True):
-            mats[i] = m
-            resets[i] = r
-    return paths, parents, prims, types, mats, resets
-
-
-def _parents_of(depth: NDArray[np.int64]) -> NDArray[np.int64]:
-    """The parent index of each node of a depth-first (pre-order) listing with ``depth``
-    (1 for roots): the last node before it one level up; -1 for roots."""
-    n = len(depth)
-    parent = np.full(n, -1, dtype=np.int64)
-    by_depth = np.argsort(depth, kind="stable")  # grouped by depth, pre-order in each group
-    starts = np.searchsorted(depth[by_depth], np.arange(1, int(depth.max()) + 2))
-    for d in range(2, int(depth.max()) + 1):
-        above = by_depth[starts[d - 2] : starts[d - 1]]
-        here = by_depth[starts[d - 1] : starts[d]]
-        parent[here] = above[np.searchsorted(above, here) - 1]
-    return parent
-
-
-def _with_ancestors(
-    mask: NDArray[np.bool_], parent: NDArray[np.int64], depth: NDArray[np.int64]
-) -> NDArray[np.bool_]:
-    """``mask`` with every ancestor of a marked node marked too (deepest level first)."""
-    out = mask.copy()
-    by_depth = np.argsort(depth, kind="stable")
-    starts = np.searchsorted(depth[by_depth], np.arange(1, int(depth.max()) + 2))
-    for d in range(int(depth.max()), 1, -1):
-        here = by_depth[starts[d - 1] : starts[d]]
-        out[parent[here[out[here]]]] = True
-    return out
-
-
-def _locals(prims: list[Any], paths: list[str]) -> tuple[list[Any], list[bool]]:
-    """GfMatrix4d locals and reset flags of xformable prims at the default time: a NaN
-    matrix for a singular ``!invert!`` op (an error for that prim only); _PrimError for
-    an invalid op."""
-    from pxr import Gf, Tf, UsdGeom
-
-    xfs = [UsdGeom.Xformable(p) for p in prims]
-    try:
-        mats = [x.GetLocalTransformation() for x in xfs]
-    except Tf.ErrorException:  # again one by one: which prim, and is it only singular?
-        nan = Gf.Matrix4d(float("nan"))
-        mats = []
-        for x, path in zip(xfs, paths, strict=True):
-            try:
-                mats.append(x.GetLocalTransformation())
-            except Tf.ErrorException as e:
-                if "singular" not in str(e):  # an invalid op: the stage is not readable
-                    raise _PrimError(path, e) from None
-                mats.append(nan)
-    try:
-        resets = [x.GetResetXformStack() for x in xfs]
-    except Tf.ErrorException:
-        resets = []
-        for x, path in zip(xfs, paths, strict=True):
-            try:
-                resets.append(x.GetResetXformStack())
-            except Tf.ErrorException as e:
-                raise _PrimError(path, e) from None
-    return mats, resets
-
-
-class _PrimError(Exception):
-    def __init__(self, prim: str, error: BaseException) -> None:
-        super().__init__(prim)
-        self.prim = prim
-        self.error = error
-
-
 def _type_masks(
-    types: Sequence[str], prims: Sequence[Any]
+    types: list[str], prims: Sequence[Any]
 ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-    """(xformable, geometry) flags of the frames, one IsA per type name: a prim has
-    geometry when it is a UsdGeom.Mesh or a primitive shape (Cube, Sphere, …)."""
+    """(xformable, geometry) flags of the frames, one IsA per type name (on the first prim
+    of that type): a prim has geometry when it is a UsdGeom.Mesh or a primitive shape
+    (Cube, Sphere, …)."""
     from pxr import UsdGeom
 
     from ...mesh.primitives import GPRIM_TYPES
 
     flags: dict[str, tuple[bool, bool]] = {}
-    for t, p in zip(types, prims, strict=True):
+    for t in dict.fromkeys(types):
+        p = prims[types.index(t)]
         if p is None:  # a PointInstancer instance
             flags[t] = (False, False)
-        elif t not in flags:
+        else:
             shape = t in GPRIM_TYPES and bool(p.IsA(UsdGeom.Gprim))
             flags[t] = (bool(p.IsA(UsdGeom.Xformable)), shape or bool(p.IsA(UsdGeom.Mesh)))
     n = len(types)
@@ -448,15 +326,18 @@ def load_usd_scene(
 
 def _scene_of(stage: Any, file: str, warnings: list[str], layers: StageLayers) -> UsdScene:
     try:
-        with diagnostics(file) as diags:
-            paths, parents, prims, types, mats, resets = _traverse(stage)
-    except _PrimError as e:
+        (paths, parents, prims, types, mats, resets), walk_warnings = walk_stage(stage, file)
+    except PrimError as e:
         raise tf_error(e.error, file, e.prim) from None
-    warnings = warnings + diags.warnings
+    warnings = warnings + walk_warnings
     local = from_gf(mats)
+    for i, t in enumerate(types):
+        if t == "PointInstancer" and prims[i] is PROXY:  # its arrays are read now
+            prims[i] = stage.GetPrimAtPath(paths[i])
     paths, parents, prims, types, local, resets, instances = add_instances(
         file, paths, parents, prims, types, local, resets
     )
+    prims = PrimList(stage, paths, prims)
     up, mpu, found = _stage_metadata(stage, file)
     for i in np.flatnonzero(projective_mask(local)).tolist():
         found.append(Finding("projective-matrix", projective_text(local[i]), paths[i], file))
