@@ -66,7 +66,7 @@ from .instancers import Instances, add_instances
 from .layers import StageLayers, read_layers
 from .layout import from_gf
 from .ops import KIND, UsdOp, read_ops, usd_orient_quat, value_text
-from .walk import PROXY, PrimError, PrimList, walk_stage
+from .walk import PROXY, PrimError, PrimList, type_codes, walk_stage
 
 __all__ = [
     "UsdFrame",
@@ -214,18 +214,15 @@ def _type_masks(
 
     from ...mesh.primitives import GPRIM_TYPES
 
-    flags: dict[str, tuple[bool, bool]] = {}
-    for t in dict.fromkeys(types):
+    codes = {t: k for k, t in enumerate(dict.fromkeys(types))}
+    table = np.zeros((len(codes), 2), dtype=bool)
+    for t, k in codes.items():
         p = prims[types.index(t)]
-        if p is None:  # a PointInstancer instance
-            flags[t] = (False, False)
-        else:
+        if p is not None:  # None: a PointInstancer instance, neither
             shape = t in GPRIM_TYPES and bool(p.IsA(UsdGeom.Gprim))
-            flags[t] = (bool(p.IsA(UsdGeom.Xformable)), shape or bool(p.IsA(UsdGeom.Mesh)))
-    n = len(types)
-    xf = np.fromiter((flags[t][0] for t in types), dtype=bool, count=n)
-    mesh = np.fromiter((flags[t][1] for t in types), dtype=bool, count=n)
-    return xf, mesh
+            table[k] = (bool(p.IsA(UsdGeom.Xformable)), shape or bool(p.IsA(UsdGeom.Mesh)))
+    flags = table[type_codes(types, codes)] if types else table[:0]
+    return flags[:, 0].copy(), flags[:, 1].copy()
 
 
 def _bad_local_error(

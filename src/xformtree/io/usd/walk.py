@@ -25,6 +25,7 @@ prim than the difference.
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
+from itertools import compress
 from typing import Any
 
 import numpy as np
@@ -33,7 +34,7 @@ from numpy.typing import NDArray
 from ...errors import XformtreeError
 from .diagnostics import diagnostics
 
-__all__ = ["PrimError", "PrimList", "Walk", "walk_stage"]
+__all__ = ["PROXY", "PrimError", "PrimList", "Walk", "type_codes", "walk_stage"]
 
 Ints = NDArray[np.int64]
 
@@ -101,22 +102,25 @@ def _visits(root: Any, predicate: Any) -> tuple[list[Any], Ints]:
 
     it = iter(Usd.PrimRange.PreAndPostVisit(root, predicate))
     post = it.IsPostVisit
-    visits = [(prim, post()) for prim in it]
-    is_post = np.fromiter((v[1] for v in visits), dtype=bool, count=len(visits))
+    prims, flags = zip(*[(prim, post()) for prim in it], strict=True)  # root: never empty
+    is_post = np.array(flags, dtype=bool)
     level = np.cumsum(np.where(is_post, -1, 1))
     depth = (level[~is_post] - 1)[1:].astype(np.int64)
-    return [v[0] for v in visits if not v[1]][1:], depth
+    return list(compress(prims, (~is_post).tolist()))[1:], depth
 
 
 def _xformable_mask(types: list[str], prims: list[Any]) -> NDArray[np.bool_]:
     """One IsA per type name (fallback types are stage-wide)."""
     from pxr import UsdGeom
 
-    known: dict[str, bool] = {}
-    for t, p in zip(types, prims, strict=True):
-        if t not in known:
-            known[t] = bool(p.IsA(UsdGeom.Xformable))
-    return np.fromiter((known[t] for t in types), dtype=bool, count=len(types))
+    codes = {t: k for k, t in enumerate(dict.fromkeys(types))}
+    table = np.array([bool(prims[types.index(t)].IsA(UsdGeom.Xformable)) for t in codes])
+    return table[type_codes(types, codes)] if types else np.zeros(0, dtype=bool)
+
+
+def type_codes(types: list[str], codes: dict[str, int]) -> Ints:
+    """``codes[t]`` for each of ``types``, as an array."""
+    return np.fromiter(map(codes.__getitem__, types), dtype=np.int64, count=len(types))
 
 
 def _walk_all(stage: Any) -> Walk:
@@ -127,7 +131,7 @@ def _walk_all(stage: Any) -> Walk:
     types = [p.GetTypeName() for p in prims]
     is_xf = _xformable_mask(types, prims)
     names = [p.GetName() for p in prims]
-    mats, resets = _locals([p for p, x in zip(prims, is_xf.tolist(), strict=True) if x])
+    mats, resets = _locals(prims if is_xf.all() else list(compress(prims, is_xf.tolist())))
     return _frames(depth, is_xf, names, prims, types, mats, resets, np.arange(len(mats)))
 
 
