@@ -13,8 +13,13 @@ layer is released between runs, so nothing is cached):
 - ``XformCache loop``     that loop calling ``UsdGeom.XformCache.GetLocalToWorldTransform``
                           on every prim (the peer: what a pxr script does)
 - ``xformtree``           ``load_usd_scene(file).world()``: open, one traversal with a few
-                          pxr calls per prim (name, type, local matrix, reset flag), the
+                          pxr calls per prim (type, name, local matrix, reset flag), the
                           batched composition; broken down into its parts
+
+Then (``--instances``, default 1000; 0 to skip) the same open, loop and library timing
+on a stage of that many instanceable prims referencing one prototype of ``--prims`` /
+``--instances`` prims: xformtree evaluates the prototype once, the loop every instance
+proxy.
 
 Ratios printed: xformtree / (open + XformCache loop) (target: <= 0.7), the same
 after the open (both pay it once), and per prim in microseconds. World matrices are
@@ -77,6 +82,46 @@ def generate(path: Path, n: int, seed: int = 0) -> None:
     del layer, specs
     os.replace(tmp, path)
     (path.with_suffix(".n")).write_text(str(n))
+
+
+def generate_instanced(path: Path, n: int, instances: int, seed: int = 1) -> None:
+    """``instances`` instanceable Xforms under /world, each referencing the class /proto: a
+    random tree of n // instances Xform prims (TRS ops as in :func:`generate`)."""
+    rng = np.random.default_rng(seed)
+    k = max(1, n // instances)
+    idx = np.arange(k)
+    parents = np.where(idx < ROOTS, -1, (rng.random(k) * idx).astype(np.int64))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".tmp" + path.suffix)
+    layer = Sdf.Layer.CreateNew(str(tmp))
+    specs: list[Any] = []
+    with Sdf.ChangeBlock():
+        proto = Sdf.PrimSpec(layer, "proto", Sdf.SpecifierClass)
+        for i in range(k):
+            owner = proto if parents[i] < 0 else specs[parents[i]]
+            specs.append(Sdf.PrimSpec(owner, f"p{i}", Sdf.SpecifierDef, "Xform"))
+            _trs(specs[-1], rng)
+        world = Sdf.PrimSpec(layer, "world", Sdf.SpecifierDef, "Xform")
+        for i in range(instances):
+            spec = Sdf.PrimSpec(world, f"i{i}", Sdf.SpecifierDef, "Xform")
+            spec.referenceList.Prepend(Sdf.Reference("", "/proto"))
+            spec.instanceable = True
+            _trs(spec, rng)
+    layer.Save()
+    del layer, specs
+    os.replace(tmp, path)
+    (path.with_suffix(".n")).write_text(f"{n} {instances}")
+
+
+def _trs(spec: Any, rng: np.random.Generator) -> None:
+    names = Sdf.ValueTypeNames
+    t, r, s = rng.normal(scale=2.0, size=3), rng.uniform(-180, 180, 3), rng.uniform(0.5, 2, 3)
+    Sdf.AttributeSpec(spec, OP_ORDER[0], names.Double3).default = Gf.Vec3d(*t.tolist())
+    Sdf.AttributeSpec(spec, OP_ORDER[1], names.Float3).default = Gf.Vec3f(*r.tolist())
+    Sdf.AttributeSpec(spec, OP_ORDER[2], names.Float3).default = Gf.Vec3f(*s.tolist())
+    Sdf.AttributeSpec(
+        spec, "xformOpOrder", names.TokenArray, variability=Sdf.VariabilityUniform
+    ).default = OP_ORDER
 
 
 def release(path: Path) -> None:
@@ -158,6 +203,7 @@ def main() -> None:
     ap.add_argument("--prims", type=int, default=100_000)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--file", type=Path, default=Path("out/bench_usd.usdc"))
+    ap.add_argument("--instances", type=int, default=1000, help="0: no instanced stage")
     args = ap.parse_args()
     path: Path = args.file.resolve()
     n = args.prims
@@ -221,6 +267,39 @@ def main() -> None:
     print("where xformtree's time goes (best of each part):")
     for name, t in parts.items():
         print(f"  {name:<{width}}  {t:8.3f} s  {t * us:7.2f} µs/prim")
+    err = float(np.abs(got - want).max() / max(1.0, float(np.abs(want).max())))
+    print(f"max |xformtree - XformCache| (relative to the largest entry): {err:.2e}")
+    if args.instances > 0:
+        instanced(path.with_name(path.stem + "_instanced" + path.suffix), n, args)
+
+
+def instanced(path: Path, n: int, args: argparse.Namespace) -> None:
+    """The same timing on a stage of instances (a prototype's prims read once by xformtree,
+    every instance proxy by the XformCache loop)."""
+    k = args.instances
+    marker = path.with_suffix(".n")
+    if not path.exists() or not marker.exists() or marker.read_text() != f"{n} {k}":
+        generate_instanced(path, n, k)
+    peer_runs, lib_runs = [], []
+    for _ in range(args.repeat):
+        peer_runs.append(xformcache_loop(path))
+        lib_runs.append(library(path))
+    t_open = min(r[0] for r in peer_runs)
+    t_loop = min(r[2] for r in peer_runs)
+    t_lib = min(r[0] for r in lib_runs)
+    want, got = peer_runs[0][3], lib_runs[0][1]
+    release(path)
+    print(
+        f"instanced stage: {k} instances of a {n // k}-prim prototype ({len(want)} prims with "
+        "the instance proxies)"
+    )
+    for name, t in (
+        ("open (Usd.Stage.Open)", t_open),
+        ("XformCache loop (after open)", t_loop),
+        ("xformtree load_usd_scene + world", t_lib),
+    ):
+        print(f"  {name:<34}  {t:8.3f} s")
+    print(f"ratio xformtree / (open + XformCache loop): {t_lib / (t_open + t_loop):.2f}")
     err = float(np.abs(got - want).max() / max(1.0, float(np.abs(want).max())))
     print(f"max |xformtree - XformCache| (relative to the largest entry): {err:.2e}")
 
