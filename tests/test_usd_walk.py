@@ -207,3 +207,46 @@ def test_deep_and_mixed_tree_parents_and_pass_through_prims(tmp_path):
             made.append(p)
     stage.Save()
     assert_walk_matches_usd(file)
+
+
+def test_point_instancer_inside_a_prototype(tmp_path):
+    """A PointInstancer below an instance: its instances are frames under each instance
+    proxy, with pxr's instance transforms."""
+    file = tmp_path / "pi_in_proto.usda"
+    stage = Usd.Stage.CreateNew(str(file))
+    stage.DefinePrim("/P", "").SetSpecifier(Sdf.SpecifierClass)
+    pi = UsdGeom.PointInstancer.Define(stage, "/P/pi")
+    pi.AddTranslateOp().Set(Gf.Vec3d(0, 0, 2))
+    UsdGeom.Xform.Define(stage, "/P/pi/protos/box").AddScaleOp().Set(Gf.Vec3f(2, 1, 1))
+    pi.CreatePrototypesRel().SetTargets(["/P/pi/protos/box"])
+    pi.CreateProtoIndicesAttr([0, 0, 0])
+    pi.CreatePositionsAttr([(1, 0, 0), (0, 1, 0), (0, 0, 1)])
+    pi.CreateOrientationsAttr([Gf.Quath(1, 0, 0, 0), Gf.Quath(0, 1, 0, 0), Gf.Quath(1, 0, 0, 0)])
+    for name, x in (("a", 1.0), ("b", -3.0)):
+        inst = UsdGeom.Xform.Define(stage, f"/{name}")
+        inst.GetPrim().GetReferences().AddInternalReference("/P")
+        inst.GetPrim().SetInstanceable(True)
+        inst.AddTranslateOp().Set(Gf.Vec3d(x, 0, 0))
+    stage.Save()
+    scene = load_usd_scene(file)
+    stage = Usd.Stage.Open(str(file))
+    cache = UsdGeom.XformCache()
+    for name in ("a", "b"):
+        prim = stage.GetPrimAtPath(f"/{name}/pi")
+        assert prim.IsInstanceProxy()
+        world = np.array(cache.GetLocalToWorldTransform(prim)).T
+        tc = Usd.TimeCode.Default()
+        want = [
+            world @ np.array(m).T
+            for m in UsdGeom.PointInstancer(prim).ComputeInstanceTransformsAtTime(tc, tc)
+        ]
+        got = [scene.world_of(f"/{name}/pi/instance_{k}") for k in range(3)]
+        np.testing.assert_allclose(got, want, atol=1e-12)
+    frames = [f for f in scene.frames if f.form != "usd-instance"]
+    want_frames = usd_frames(stage)
+    assert [f.path for f in frames] == [str(p.GetPath()) for p in want_frames]
+    np.testing.assert_allclose(
+        scene.world()[[scene.index(f.path) for f in frames]],
+        usd_worlds(stage, want_frames, None),
+        atol=1e-12,
+    )
