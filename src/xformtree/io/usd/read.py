@@ -12,12 +12,13 @@ What a stage becomes
   descendant is a frame too, with an identity local (it passes its parent's transform
   through, as USD), so every frame's parent is its prim's parent and paths are the real
   prim paths; other non-xformable prims (materials, shaders…) are not frames.
-- Locals: one pxr call per prim (``UsdGeom.XformCache.GetLocalTransformation``, which also
-  says whether the prim has ``!resetXformStack!``), at ``Usd.TimeCode.Default()``. World
-  matrices are composed by :mod:`xformtree.scene.compose`; a prim that resets the xform stack has
-  compose parent -1 (its world matrix is its local, as USD). Prims whose ops have time
-  samples are re-evaluated at each numeric ``time`` (``Scene.local(time)``); ``time=None``
-  is USD's default time code, where an op with only time samples contributes nothing.
+- Locals: ``UsdGeom.Xformable.GetLocalTransformation`` and ``GetResetXformStack`` per
+  prim, batched (:mod:`xformtree.io.usd.walk`; a prototype's prims evaluated once for all
+  its instances), at ``Usd.TimeCode.Default()``. World matrices are composed by
+  :mod:`xformtree.scene.compose`; a prim that resets the xform stack has compose parent -1
+  (its world matrix is its local, as USD). Prims whose ops have time samples are
+  re-evaluated at each numeric ``time`` (``Scene.local(time)``); ``time=None`` is USD's
+  default time code, where an op with only time samples contributes nothing.
 - Frame ops (for ``explain``, ``check`` and writers, read on first access):
   :class:`~xformtree.io.usd.ops.UsdOp`, one per ``xformOpOrder`` entry, with its full name,
   op type, precision and value; frames are :class:`~xformtree.io.usd.frames.UsdFrame`.
@@ -66,6 +67,7 @@ from .instancers import Instances, add_instances
 from .layers import StageLayers, read_layers
 from .layout import from_gf
 from .ops import KIND, UsdOp, read_ops, usd_orient_quat, value_text
+from .walk import PROXY, PrimError, PrimList, type_codes, walk_stage
 
 __all__ = [
     "UsdFrame",
@@ -85,7 +87,7 @@ class UsdScene(Scene):
     :class:`UsdFrame` objects built on first access."""
 
     stage: Any
-    _prims: list[Any]
+    _prims: PrimList
     _types: list[str]
     _resets: NDArray[np.bool_]
     _instances: Instances
@@ -216,120 +218,25 @@ def _open_stage(file: str) -> tuple[Any, list[str]]:
     return stage, diags.warnings
 
 
-def _traverse(
-    stage: Any,
-) -> tuple[list[str], list[int], list[Any], list[str], list[Any], list[bool]]:
-    """Depth-first walk: paths, parents, prims, type names, GfMatrix4d locals and reset
-    flags of the frames: the xformable prims, and the other prims on the way to one (a
-    Scope above an Xform: an identity frame, so every frame's parent is its prim's parent).
-    One Python step per prim and a few pxr calls each (its name, type name, local matrix
-    and reset flag); no per-op work.
-
-    ``UsdGeom.Xformable.GetLocalTransformation`` rather than XformCache's: the same
-    matrix, but it warns about an xformOpOrder entry without an attribute (XformCache skips
-    it silently), and that warning is passed on."""
-    from pxr import Gf, Tf, Usd, UsdGeom
-
-    xformable_of = UsdGeom.Xformable
-    identity = Gf.Matrix4d(1.0)
-    nan = Gf.Matrix4d(float("nan"))
-    it = iter(Usd.PrimRange.PreAndPostVisit(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()))
-    post = it.IsPostVisit
-    next(it)  # the pseudo-root
-    xformable: dict[str, bool] = {}
-    # One entry per prim from the pseudo-root down to the current one: its path, its frame
-    # index (-2 while it is a non-xformable prim without an xformable descendant so far),
-    # the prim and its type name. The pending (-2) entries are always a suffix.
-    stack_path = [""]
-    stack_frame = [-1]
-    stack_prim: list[Any] = [None]
-    stack_type = [""]
-    first_pending = 0  # index of the first pending entry, 0 for none
-    paths: list[str] = []
-    parents: list[int] = []
-    prims: list[Any] = []
-    types: list[str] = []
-    mats: list[Any] = []
-    resets: list[bool] = []
-    path = ""
-    try:
-        for prim in it:
-            if post():
-                stack_path.pop()
-                stack_frame.pop()
-                stack_prim.pop()
-                stack_type.pop()
-                if first_pending >= len(stack_path):
-                    first_pending = 0
-                continue
-            path = stack_path[-1] + "/" + prim.GetName()
-            type_name = prim.GetTypeName()
-            stack_path.append(path)
-            stack_prim.append(prim)
-            stack_type.append(type_name)
-            is_xf = xformable.get(type_name)
-            if is_xf is None:  # one IsA per type name (fallback types are stage-wide)
-                is_xf = xformable[type_name] = bool(prim.IsA(UsdGeom.Xformable))
-            if not is_xf:
-                stack_frame.append(-2)
-                if not first_pending:
-                    first_pending = len(stack_frame) - 1
-                continue
-            if first_pending:  # its non-xformable ancestors become identity frames
-                for j in range(first_pending, len(stack_frame)):
-                    stack_frame[j] = len(paths)
-                    parents.append(stack_frame[j - 1])
-                    paths.append(stack_path[j])
-                    prims.append(stack_prim[j])
-                    types.append(stack_type[j])
-                    mats.append(identity)
-                    resets.append(False)
-                first_pending = 0
-            stack_frame.append(len(paths))
-            parents.append(stack_frame[-2])
-            paths.append(path)
-            prims.append(prim)
-            types.append(type_name)
-            xf = xformable_of(prim)
-            try:
-                mats.append(xf.GetLocalTransformation())
-            except Tf.ErrorException as e:
-                if "singular" not in str(e):  # an invalid op: the stage is not readable
-                    raise
-                mats.append(nan)  # a singular !invert! op: an error for this prim only
-            resets.append(xf.GetResetXformStack())
-    except Tf.ErrorException as e:  # an invalid op: name the prim
-        raise _PrimError(path, e) from None
-    return paths, parents, prims, types, mats, resets
-
-
-class _PrimError(Exception):
-    def __init__(self, prim: str, error: BaseException) -> None:
-        super().__init__(prim)
-        self.prim = prim
-        self.error = error
-
-
 def _type_masks(
-    types: Sequence[str], prims: Sequence[Any]
+    types: list[str], prims: Sequence[Any]
 ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-    """(xformable, geometry) flags of the frames, one IsA per type name: a prim has
-    geometry when it is a UsdGeom.Mesh or a primitive shape (Cube, Sphere, …)."""
+    """(xformable, geometry) flags of the frames, one IsA per type name (on the first prim
+    of that type): a prim has geometry when it is a UsdGeom.Mesh or a primitive shape
+    (Cube, Sphere, …)."""
     from pxr import UsdGeom
 
     from ...mesh.primitives import GPRIM_TYPES
 
-    flags: dict[str, tuple[bool, bool]] = {}
-    for t, p in zip(types, prims, strict=True):
-        if p is None:  # a PointInstancer instance
-            flags[t] = (False, False)
-        elif t not in flags:
+    codes = {t: k for k, t in enumerate(dict.fromkeys(types))}
+    table = np.zeros((len(codes), 2), dtype=bool)
+    for t, k in codes.items():
+        p = prims[types.index(t)]
+        if p is not None:  # None: a PointInstancer instance, neither
             shape = t in GPRIM_TYPES and bool(p.IsA(UsdGeom.Gprim))
-            flags[t] = (bool(p.IsA(UsdGeom.Xformable)), shape or bool(p.IsA(UsdGeom.Mesh)))
-    n = len(types)
-    xf = np.fromiter((flags[t][0] for t in types), dtype=bool, count=n)
-    mesh = np.fromiter((flags[t][1] for t in types), dtype=bool, count=n)
-    return xf, mesh
+            table[k] = (bool(p.IsA(UsdGeom.Xformable)), shape or bool(p.IsA(UsdGeom.Mesh)))
+    flags = table[type_codes(types, codes)] if types else table[:0]
+    return flags[:, 0].copy(), flags[:, 1].copy()
 
 
 def _bad_local_error(
@@ -430,15 +337,18 @@ def load_usd_scene(
 
 def _scene_of(stage: Any, file: str, warnings: list[str], layers: StageLayers) -> UsdScene:
     try:
-        with diagnostics(file) as diags:
-            paths, parents, prims, types, mats, resets = _traverse(stage)
-    except _PrimError as e:
+        (paths, parents, prims, types, mats, resets), walk_warnings = walk_stage(stage, file)
+    except PrimError as e:
         raise tf_error(e.error, file, e.prim) from None
-    warnings = warnings + diags.warnings
+    warnings = warnings + walk_warnings
     local = from_gf(mats)
+    for i, t in enumerate(types):
+        if t == "PointInstancer" and prims[i] is PROXY:  # its arrays are read now
+            prims[i] = stage.GetPrimAtPath(paths[i])
     paths, parents, prims, types, local, resets, instances = add_instances(
         file, paths, parents, prims, types, local, resets
     )
+    prims = PrimList(stage, paths, prims)
     up, mpu, found = _stage_metadata(stage, file)
     for path, reason in instances.failed:
         text = f"{reason} at the default time: no instance frames (USD computes none)"
