@@ -436,7 +436,7 @@ def test_a_crashing_worker_fails_only_its_file(assets, tmp_path, monkeypatch):
         return real_read(path, fmt)
 
     monkeypatch.setattr(meshio, "read_mesh_file", read)
-    # 35 files: two per submission, so the crash also takes a finished neighbour down
+    # 35 files in chunks of several: the crash also takes processed, uncommitted neighbours
     shutil.copy(assets / "props" / "ball.obj", assets / "props" / "crash.obj")
     report = tmp_path / "r.json"
     r = xft("batch", str(assets), "-o", str(tmp_path / "o"), "-j", "2", "--report", str(report))

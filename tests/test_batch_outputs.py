@@ -376,7 +376,9 @@ from pathlib import Path
 from xformtree.io import atomic
 from xformtree.jobs import batch as lib
 
-if getattr(lib, "executors", lib)._start_method() is None:
+from xformtree.jobs.batch import pool
+
+if pool._context().get_start_method() != "fork":
     sys.exit(3)  # no fork here: the patch would not reach the workers
 real = atomic.write_bytes
 

@@ -125,8 +125,12 @@ next run deletes; those of workers killed during a run are deleted at its end), 
 rerunning it with --skip-existing does the rest. When the command returns, every output
 it reports written is on the disk. --no-fsync skips the flushes: still complete files
 after a kill, not after a power loss.
+-j N starts N worker processes once and feeds them files in chunks. --timeout S: a file
+that takes longer than S seconds (a file that hangs or is too big to parse) fails with
+"timed out after S s", its worker is replaced, nothing of it is left, the others go on
+(then even -j 1 runs in one worker process).
 --executor dask runs the same per-file work on a Dask cluster whose workers see the same
-input and output paths (a shared file system); -j is then ignored.
+input and output paths (a shared file system); -j is then ignored, --timeout refused.
 
 glTF and USD files written in their own format come back whole. --mode root (their
 default) puts the transform above the roots (glTF: the roots' matrices or a new root
@@ -182,6 +186,8 @@ Example:
 @click.option("--strict", is_flag=True, help="A file the mode cannot keep whole fails.")
 @click.option("--time", "time_", type=float, metavar="T",
               help="Bake animated/skinned files at T (glTF s, USD time codes).")  # fmt: skip
+@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), metavar="S",
+              help="A file that takes longer than S seconds fails; the others go on.")  # fmt: skip
 @click.option("--no-fsync", is_flag=True,
               help="Do not flush outputs to the disk before their rename: faster; still "
               "atomic if the run is killed, not if the machine loses power.")  # fmt: skip
@@ -213,6 +219,7 @@ def batch(
     metrics: bool,
     strict: bool,
     time_: float | None,
+    timeout: float | None,
     no_fsync: bool,
 ) -> int:
     from xformtree.jobs.batch_run import batch_job
@@ -231,6 +238,8 @@ def batch(
         raise click.UsageError("--scheduler needs --executor dask", ctx=ctx)
     if executor == "dask" and not scheduler:
         raise click.UsageError("--executor dask needs --scheduler ADDRESS", ctx=ctx)
+    if executor == "dask" and timeout is not None:
+        raise click.UsageError("--timeout needs the local executor", ctx=ctx)
 
     transform = BatchTransform(
         translate=translate or (0.0, 0.0, 0.0),
@@ -273,6 +282,7 @@ def batch(
         metrics=metrics,
         strict=strict,
         time=time_,
+        timeout=timeout,
     )
     if bars:
         bars[0].close()

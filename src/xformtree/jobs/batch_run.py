@@ -77,13 +77,15 @@ def batch_job(
     metrics: bool = False,
     strict: bool = False,
     time: float | None = None,
+    timeout: float | None = None,
 ) -> BatchOutcome:
     """Plan the run, then run it (``dry``: only say what would be written), then write
     the JSON report to ``report_path`` (checked with the plan, written atomically).
     ``on_plan(plan)`` is called once before any file is processed (not for a dry run:
     its ``failed`` and ``skipped`` entries are then known); ``on_result(result, done, total)``
     as each file finishes. ``mode``, ``flatten``, ``metrics``, ``strict``, ``time``: how
-    glTF and USD files are edited whole (see :func:`plan_batch`)."""
+    glTF and USD files are edited whole (see :func:`plan_batch`). ``timeout``: seconds
+    one file may take (see :func:`~xformtree.jobs.batch.run_batch`)."""
     plan = plan_batch(
         inputs,
         outdir,
@@ -105,7 +107,12 @@ def batch_job(
         if on_plan is not None:
             on_plan(plan)
         results = _run_batch(
-            plan, jobs=jobs, executor=executor, scheduler=scheduler, progress=on_result
+            plan,
+            jobs=jobs,
+            executor=executor,
+            scheduler=scheduler,
+            progress=on_result,
+            timeout=timeout,
         )
     if report_path:
         doc = report_document(results, transform, outdir, executor=executor)

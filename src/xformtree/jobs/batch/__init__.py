@@ -26,13 +26,15 @@ others; :func:`process_files` runs many of them and makes their outputs durable 
 groups (one concurrent flush per group, then the renames: a final name only ever holds a
 complete, flushed file, and a kill leaves only complete outputs plus hidden temporaries
 that the run itself, or the next one, deletes). :func:`run_batch` runs them in this
-process (``jobs=1``), in worker processes (``concurrent.futures.ProcessPoolExecutor``) or
-on a Dask distributed cluster, whose workers must see the same input and output paths (a
-shared file system). Results come back in input order whatever the executor, and the
-outputs are the same bytes.
+process (``jobs=1``), in worker processes started once for the run and fed chunks of files
+(:mod:`.pool`; a per-file ``timeout`` stops a file that takes too long and replaces its
+worker) or on a Dask distributed cluster, whose workers must see the same input and output
+paths (a shared file system). Results come back in input order whatever the executor, and
+the outputs are the same bytes.
 
 Modules: :mod:`.transform` (the transform), :mod:`.plan` (planning), :mod:`.work` (the
-per-file job), :mod:`.executors` (local and Dask), :mod:`.report` (the report).
+per-file job), :mod:`.pool` (worker processes), :mod:`.executors` (local and Dask),
+:mod:`.report` (the report).
 """
 
 from .executors import DASK_INSTALL, run_batch

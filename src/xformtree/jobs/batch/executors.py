@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import dataclasses
+import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
 
 from ...errors import XformtreeError
 from ...io import atomic
@@ -21,114 +20,23 @@ def _crashed(task: FileTask, why: str) -> FileResult:
     return FileResult(task.index, task.input, task.output, "failed", error=f"{task.input}: {why}")
 
 
-def _preload(tasks: Sequence[FileTask]) -> None:
-    """Import the readers' libraries before the pool starts: forked workers (Linux) then
-    inherit them instead of each importing trimesh or pxr again (~0.3-1 s per worker)."""
-    import multiprocessing
-
-    ctx = _start_method()
-    method = ctx.get_start_method() if ctx is not None else None
-    if method is None:
-        method = multiprocessing.get_start_method(allow_none=True) or "fork"
-    if method != "fork":
-        return
-    usd = {"usda", "usdc", "usd", "usdz"}
-    exts = {Path(t.input).suffix.lower().lstrip(".") for t in tasks} | {t.fmt for t in tasks}
-    from ...mesh import formats as meshio  # noqa: F401
-
-    if exts - usd:
-        import trimesh  # noqa: F401
-    if exts & usd:
-        import pxr.Usd  # noqa: F401
-        import pxr.UsdGeom  # noqa: F401
-
-
-_CHUNK_MAX = 16
-
-
-def _process_chunk(tasks: Sequence[FileTask]) -> list[FileResult]:
-    return process_files(tasks)
-
-
-def _quiet_worker() -> None:
-    """Pool initializer: Ctrl-C is the parent's business (it cancels what has not
-    started); a worker finishes the file it is writing instead of dying mid-way."""
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _start_method() -> Any:
-    """The ``fork`` context on Linux when it is safe (no thread but this one runs, so no
-    lock can be copied held): workers start in milliseconds and inherit the imported
-    readers. Else None (Python's default: spawn or forkserver, each worker imports anew)."""
-    import multiprocessing
-    import sys
-    import threading
-
-    if sys.platform.startswith("linux") and threading.active_count() == 1:
-        return multiprocessing.get_context("fork")
-    return None
-
-
-def _pool(workers: int) -> Any:
-    from concurrent.futures import ProcessPoolExecutor
-
-    return ProcessPoolExecutor(
-        max_workers=workers, mp_context=_start_method(), initializer=_quiet_worker
-    )
-
-
-def _run_local(tasks: Sequence[FileTask], jobs: int, report: Progress) -> list[FileResult]:
-    """In this process (jobs=1) or in worker processes. A worker that dies (a crash inside
-    a reader, a kill) breaks the whole pool; the files it had not finished are then run one
-    process each, so only the file that crashes fails."""
+def _run_local(
+    tasks: Sequence[FileTask], jobs: int, report: Progress, timeout: float | None
+) -> list[FileResult]:
+    """In this process (one job, no timeout) or in worker processes (:mod:`.pool`: one
+    worker at least when a file may be stopped after ``timeout`` seconds)."""
     done: dict[int, FileResult] = {}
 
     def record(r: FileResult) -> None:
         done[r.index] = r
         report(r, len(done), len(tasks))
 
-    if jobs <= 1 or len(tasks) <= 1:
+    if timeout is None and (jobs <= 1 or len(tasks) <= 1):
         process_files(tasks, record)
-        return [done[t.index] for t in tasks]
-    from concurrent.futures import as_completed
-    from concurrent.futures.process import BrokenProcessPool
+    elif tasks:
+        from .pool import run_pool
 
-    _preload(tasks)
-    broken = False
-    workers = min(jobs, len(tasks))
-    # a few files per submission: one round trip per file costs as much as a small file
-    size = max(1, min(_CHUNK_MAX, len(tasks) // (workers * 8)))
-    chunks = [list(tasks[i : i + size]) for i in range(0, len(tasks), size)]
-    pool = _pool(workers)
-    try:
-        futures = {pool.submit(_process_chunk, c): c for c in chunks}
-        for fut in as_completed(futures):
-            try:
-                for r in fut.result():
-                    record(r)
-            except BrokenProcessPool:
-                broken = True
-            except Exception as e:  # pickling problems and the like: these files fail
-                for t in futures[fut]:
-                    record(_crashed(t, f"worker error: {type(e).__name__}: {e}"))
-    except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
-        raise
-    pool.shutdown(wait=True)
-    if broken:
-        for task in (t for t in tasks if t.index not in done):
-            if not task.output_existed:
-                # its chunk may have written it before the crash: this run's own output
-                task = dataclasses.replace(task, overwrite=True, skip_existing=False)
-            single = _pool(1)
-            try:
-                record(single.submit(_process_chunk, [task]).result()[0])
-            except BrokenProcessPool:
-                record(_crashed(task, "the worker process died on this file (a crash?)"))
-            finally:
-                single.shutdown(wait=True)
+        run_pool(tasks, min(jobs, len(tasks)), record, timeout=timeout)
     return [done[t.index] for t in tasks]
 
 
@@ -176,9 +84,12 @@ def run_batch(
     executor: str = "local",
     scheduler: str | None = None,
     progress: Progress | None = None,
+    timeout: float | None = None,
 ) -> list[FileResult]:
     """Run every task of ``plan``; return all results (planning's entries included) in
-    input order. ``progress(result, done, total)`` is called as each file finishes. At the
+    input order. ``progress(result, done, total)`` is called as each file finishes.
+    ``timeout``: seconds one file may take (local executor only): a file that takes longer
+    fails ("timed out after S s"), its worker is replaced and the others go on. At the
     end, the temporaries of this run's killed workers are removed."""
     total = len(plan.tasks)
 
@@ -191,9 +102,15 @@ def run_batch(
         # what a killed run left (hidden temporaries of dead processes), once per folder
         for folder in sorted({str(Path(t.output).parent) for t in plan.tasks}):
             atomic.remove_stale_temporaries(folder)
+    if timeout is not None and not (math.isfinite(timeout) and timeout > 0):
+        raise XformtreeError(f"a per-file timeout is a positive number of seconds, got {timeout!r}")
     if executor == "local":
-        results = _run_local(plan.tasks, jobs, report)
+        results = _run_local(plan.tasks, jobs, report, timeout)
     elif executor == "dask":
+        if timeout is not None:
+            raise XformtreeError(
+                "a per-file timeout needs the local executor (a Dask task cannot be stopped)"
+            )
         if not scheduler:
             raise XformtreeError("--executor dask needs --scheduler ADDRESS (tcp://host:8786)")
         results = _run_dask(plan.tasks, scheduler, report) if plan.tasks else []

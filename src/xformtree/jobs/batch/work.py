@@ -14,7 +14,14 @@ from .plan import not_regular
 from .tasks import FileResult, FileTask
 from .transform import BatchTransform
 
-__all__ = ["GROUP_FILES", "GROUP_SECONDS", "plan_whole", "process_file", "process_files"]
+__all__ = [
+    "GROUP_FILES",
+    "GROUP_SECONDS",
+    "edits_whole",
+    "plan_whole",
+    "process_file",
+    "process_files",
+]
 
 #: A group is committed (one flush, then the renames) after this many files or seconds.
 GROUP_FILES = 32
@@ -86,7 +93,7 @@ def _process(
             why = not_regular(task.input)
             if why is not None:
                 raise XformtreeError(why, file=task.input)
-            if _whole(task):
+            if edits_whole(task):
                 _edit_whole(task, out, overwrite, deferred, made, result)
                 return result
             if task.mode == "root":
@@ -147,7 +154,7 @@ def _write_options(
     return atomic.WriteOptions(overwrite, task.fsync, sync_folder=False, deferred=deferred)
 
 
-def _whole(task: FileTask) -> bool:
+def edits_whole(task: FileTask) -> bool:
     """A glTF or USD file written in its own format, edited whole (unless bake mode was
     not asked for and the file is converted)."""
     from ...assets import EDITABLE_EXTENSIONS
@@ -198,12 +205,12 @@ def _edit_whole(
 def plan_whole(task: FileTask, result: FileResult) -> None:
     """For a dry run: what editing ``task``'s file whole would lose (``result.warnings``)
     or why it would fail (``result`` failed); other files are left as they are."""
-    if not _whole(task) and task.mode != "root":
+    if not edits_whole(task) and task.mode != "root":
         return
     from ...assets import plan_losses
 
     try:
-        if not _whole(task):
+        if not edits_whole(task):
             raise XformtreeError(
                 "root mode keeps a glTF or USD file's hierarchy in the same format: "
                 "this file can only be baked",
@@ -260,14 +267,21 @@ def _only_metrics(t: BatchTransform) -> bool:
 
 
 def process_files(
-    tasks: Sequence[FileTask], on_result: Callable[[FileResult], None] | None = None
+    tasks: Sequence[FileTask],
+    on_result: Callable[[FileResult], None] | None = None,
+    *,
+    on_start: Callable[[int | None], None] | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> list[FileResult]:
     """:func:`process_file` for many files, made durable in groups: each group's outputs
     are written under their temporary names, flushed together (concurrent fsyncs, see
     :class:`xformtree.io.atomic.DeferredCommits`), then renamed into place. Same guarantee as
     one file at a time (a final name only ever holds a complete, flushed file; a kill
     leaves temporaries that the run or the next one deletes) at a fraction of the cost of
-    one fsync per file. ``on_result`` sees each result once its group is committed."""
+    one fsync per file. ``on_result`` sees each result once its group is committed;
+    ``on_start(index)`` is called as each file starts and ``on_start(None)`` as each group's
+    commit starts; ``stop()``, asked before each file, ends the run early when True (the
+    files done so far committed, the others left out of the results)."""
     results: list[FileResult] = []
     group: list[FileResult] = []
     by_index = {t.index: t for t in tasks}
@@ -275,6 +289,8 @@ def process_files(
     made: set[Path] = set()
 
     def commit() -> None:
+        if on_start is not None and group:
+            on_start(None)
         errors = deferred.commit()
         for r in group:
             e = errors.get(r.index)
@@ -292,6 +308,10 @@ def process_files(
     started = time.perf_counter()
     try:
         for task in tasks:
+            if stop is not None and stop():
+                break
+            if on_start is not None:
+                on_start(task.index)
             group.append(_process(task, deferred, made))
             if len(group) >= GROUP_FILES or time.perf_counter() - started >= GROUP_SECONDS:
                 commit()
