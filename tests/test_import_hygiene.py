@@ -1,5 +1,7 @@
-"""Start-up hygiene: ``xft rot``, ``xft --help`` and ``xft world/tree`` on a YAML scene must
-not import heavy modules (pxr, trimesh, scipy, matplotlib).
+"""Start-up hygiene: ``xft rot``, ``xft --help``, ``xft batch --help`` and ``xft world/tree``
+on a YAML scene must not import heavy modules (pxr, trimesh, scipy, matplotlib); a batch of
+glTF files in root mode imports none of them either (nor pygltflib), and one of USD files
+only pxr.
 
 The console script's entry point (``xformtree_cli.entry``) runs in a fresh interpreter;
 afterwards the wrapper prints ``sorted(sys.modules)`` to a side file, so stdout stays the
@@ -15,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-HEAVY = ("pxr", "trimesh", "scipy", "matplotlib")
+HEAVY = ("pxr", "trimesh", "scipy", "matplotlib", "pygltflib")
 
 WRAPPER = """
 import json, sys
@@ -55,7 +57,7 @@ def test_rot_imports_no_heavy_module(tmp_path):
     assert heavy_in(report["modules"]) == []
 
 
-@pytest.mark.parametrize("args", [["--help"], ["rot", "--help"]])
+@pytest.mark.parametrize("args", [["--help"], ["rot", "--help"], ["batch", "--help"]])
 def test_help_imports_no_heavy_module(tmp_path, args):
     proc, report = run_entry_point(tmp_path, *args)
     assert report["code"] == 0 and "Usage:" in proc.stdout
@@ -86,3 +88,52 @@ def test_the_interrupt_handler_comes_before_any_third_party_import():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.stdout.split(" ", 1) == ["xformtree_cli", "[]\n"], out.stderr
+
+
+ASSETS = Path(__file__).resolve().parent / "data" / "assets"
+CUBE = """#usda 1.0
+(
+    defaultPrim = "Cube"
+)
+
+def Xform "Cube"
+{
+    def Mesh "geo"
+    {
+        int[] faceVertexCounts = [3]
+        int[] faceVertexIndices = [0, 1, 2]
+        point3f[] points = [(0, 0, 0), (1, 0, 0), (0, 1, 0)]
+    }
+}
+"""
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_gltf_root_batch_imports_no_heavy_module(tmp_path, jobs):
+    """The glTF root edit reads and writes the files itself: no trimesh, scipy, pxr or
+    pygltflib, neither in this process (-j 1) nor before the workers fork (-j 2)."""
+    src = tmp_path / "in"
+    src.mkdir()
+    for name in ("BoxTextured.glb", "BoxInterleaved.glb", "Cameras.gltf"):
+        (src / name).write_bytes((ASSETS / name).read_bytes())
+    out = tmp_path / "out"
+    proc, report = run_entry_point(tmp_path, "batch", str(src), "-o", str(out), "-j", jobs,
+                                   "--up-from", "Y", "--up-to", "Z", "--units-from", "cm",
+                                   "--units-to", "m", "--mode", "root")  # fmt: skip
+    assert report["code"] == 0, proc.stderr
+    assert "3 written, 0 skipped, 0 failed" in proc.stderr
+    assert sorted(p.name for p in out.iterdir()) == sorted(p.name for p in src.iterdir())
+    assert "xformtree.assets.gltf_root" in report["modules"]  # the hook saw the edit
+    assert heavy_in(report["modules"]) == []
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_usd_root_batch_imports_pxr_only(tmp_path, jobs):
+    src = tmp_path / "in"
+    src.mkdir()
+    (src / "cube.usda").write_text(CUBE)
+    proc, report = run_entry_point(tmp_path, "batch", str(src), "-o", str(tmp_path / "out"),
+                                   "-j", jobs, "--up-from", "Y", "--up-to", "Z")  # fmt: skip
+    assert report["code"] == 0, proc.stderr
+    assert "1 written" in proc.stderr
+    assert sorted({m.split(".")[0] for m in heavy_in(report["modules"])}) == ["pxr"]

@@ -67,7 +67,7 @@ def preload(tasks: Sequence[FileTask]) -> None:
     and nothing more: a glTF-only batch in root mode imports neither trimesh nor pxr."""
     import importlib
 
-    from ...assets import edit  # noqa: F401
+    from ...assets import edit, gltf_doc, gltf_root  # noqa: F401 (numpy only)
     from ...mesh import bake, formats  # noqa: F401
 
     for name in heavy_modules(tasks):
