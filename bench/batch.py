@@ -29,7 +29,10 @@ cores), ours -j1 per file / bare loop per file (target <= 1.10; both leave flush
 the OS) and ``batch --help`` minus ``import numpy`` (target <= 0.25 s). The outputs of
 ours and of the bare loop are cross-checked on a sample (the same world matrices). Not a
 test: on a shared machine the numbers are noisy, and -j 2 cannot scale when the second
-core is busy; the load average is printed with the results.
+core is busy; the load average is printed with the results, and so is what two processes
+gain over one on a pure-Python loop in the same rounds (the machine's own ceiling), and
+the -j 2 speed-up two free cores would give by the CPU seconds of the runs (-j 1's over
+the part -j 2 cannot split, start-up, planning and pxr's import, plus half the rest).
 """
 
 from __future__ import annotations
@@ -350,20 +353,54 @@ def bare_loop(inputs: Path, outdir: Path) -> None:
 
 # -- timing ------------------------------------------------------------------------------
 
+#: Subprocesses may cache their byte code (a user's installed tool does), so start-up is
+#: measured warm even where PYTHONDONTWRITEBYTECODE is set.
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 
-def wall(cmd: list[str], outdir: Path | None = None) -> float:
+
+def _spin(n: int) -> float:
+    start = time.perf_counter()
+    x = 0
+    for i in range(n):
+        x += i
+    return time.perf_counter() - start
+
+
+def machine_speedup(n: int = 4_000_000) -> float:
+    """What two processes gain over one right now on a pure-Python loop (the ceiling of
+    any -j 2 speed-up on this machine at this moment)."""
+    import multiprocessing
+
+    start = time.perf_counter()
+    _spin(n)
+    _spin(n)
+    serial = time.perf_counter() - start
+    with multiprocessing.get_context("fork").Pool(2) as pool:
+        start = time.perf_counter()
+        pool.map(_spin, [n, n])
+        parallel = time.perf_counter() - start
+    return serial / parallel
+
+
+def run(cmd: list[str], outdir: Path | None = None) -> tuple[float, float]:
+    """Wall seconds and CPU seconds (user + system, the process and its workers)."""
+    import resource
+
     if outdir is not None:
         shutil.rmtree(outdir, ignore_errors=True)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False, env=ENV)
     seconds = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr[-2000:]}")
-    return seconds
+    cpu = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+    return seconds, cpu
 
 
 def median(cmd: list[str], repeat: int, outdir: Path | None = None) -> float:
-    return statistics.median(wall(cmd, outdir) for _ in range(repeat))
+    return statistics.median(run(cmd, outdir)[0] for _ in range(repeat))
 
 
 def ours(inputs: Path, outdir: Path, *extra: str) -> list[str]:
@@ -450,7 +487,8 @@ def main() -> None:
     paths = generate(args.dir, args.files)
     inputs, out = args.dir / "assets", args.dir / "runs"
     n = len(paths)
-    print(f"{n} assets, median of {args.repeat} runs, load average {os.getloadavg()[0]:.2f}")
+    when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    print(f"{when}: {n} assets, median of {args.repeat} runs, load {os.getloadavg()[0]:.2f}")
     results: dict[str, float] = {}
     rounds = {
         "xft -j1": (ours(inputs, out / "j1", "--mode", "root", *EDIT, "--no-fsync"), out / "j1"),
@@ -464,10 +502,22 @@ def main() -> None:
         ),
     }
     times: dict[str, list[float]] = {k: [] for k in rounds}
+    cpus: dict[str, list[float]] = {k: [] for k in rounds}
+    ceiling = []
     for _ in range(args.repeat):  # the measured commands take turns
+        ceiling.append(machine_speedup())
         for key, (cmd, folder) in rounds.items():
-            times[key].append(wall(cmd, folder))
+            seconds, cpu = run(cmd, folder)
+            times[key].append(seconds)
+            cpus[key].append(cpu)
     results = {k: statistics.median(v) for k, v in times.items()}
+    cpu = {k: statistics.median(v) for k, v in cpus.items()}
+    # what -j 2 cannot split: start-up, planning, pxr's import (a run on one glb, one usdc)
+    few = [next(p for p in paths if p.suffix == s) for s in (".glb", ".usdc")]
+    serial = statistics.median(
+        run([*ours(few[0], out / "few", "--mode", "root", *EDIT), str(few[1])], out / "few")[1]
+        for _ in range(args.repeat)
+    )
     worst = cross_check(paths, inputs, out / "j1", out / "bare")
     results["xft -j1 fsync"] = median(
         ours(inputs, out / "fsync", "--mode", "root", *EDIT), args.repeat, out / "fsync"
@@ -486,6 +536,12 @@ def main() -> None:
     speedup = results["xft -j1"] / results["xft -j2"]
     per_file = results["xft -j1"] / results["bare loop"]
     print(f"-j2 speed-up over -j1        {speedup:5.2f}x   (target >= 1.7)")
+    print(f"  two processes on a pure-Python loop now: {statistics.median(ceiling):.2f}x")
+    projected = cpu["xft -j1"] / (serial + (cpu["xft -j2"] - serial) / 2)
+    print(
+        f"  with two free cores, from CPU seconds (-j1 {cpu['xft -j1']:.2f}, -j2 "
+        f"{cpu['xft -j2']:.2f}, unsplittable {serial:.2f}): {projected:.2f}x"
+    )
     print(f"ours -j1 / bare loop, a file {per_file:5.2f}    (target <= 1.10)")
     print(f"  with fsync                 {results['xft -j1 fsync'] / results['bare loop']:5.2f}")
     print(f"batch --help - import numpy  {help_s - numpy_s:5.3f} s (target <= 0.25 s)")
