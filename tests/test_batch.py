@@ -539,3 +539,26 @@ def test_a_failed_flush_fails_its_group_and_renames_nothing(assets, tmp_path, mo
     assert results and all(r.status == "failed" for r in results)
     assert all("Input/output error" in r.error for r in results)
     assert [p for p in out.rglob("*") if p.is_file()] == []  # no final name, no temporary
+
+
+def test_process_files_tells_each_start_and_stops_between_files(tmp_path):
+    """What the worker pool relies on: on_start(index) before each file, on_start(None)
+    before each group's commit, and stop() ending the run between files with the files
+    done so far committed (complete outputs) and the rest untouched."""
+    from xformtree.jobs.batch import FileTask, process_files
+
+    src = tmp_path / "in"
+    src.mkdir()
+    tasks = []
+    for i in range(4):
+        trimesh.creation.box().apply_translation([i, 0, 0]).export(src / f"b{i}.ply")
+        out = tmp_path / "out" / f"b{i}.ply"
+        tasks.append(FileTask(i, str(src / f"b{i}.ply"), str(out), "ply", BatchTransform()))
+    events: list[int | None] = []
+    results = process_files(tasks, on_start=events.append, stop=lambda: len(events) >= 2)
+    assert events == [0, 1, None]  # two files, then the commit; b2 is never started
+    assert [r.status for r in results] == ["ok", "ok"]
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["b0.ply", "b1.ply"]
+    got = trimesh.load(str(tmp_path / "out" / "b1.ply"), process=False)
+    want = trimesh.creation.box().apply_translation([1, 0, 0])
+    assert np.allclose(np.sort(got.vertices, axis=0), np.sort(want.vertices, axis=0))

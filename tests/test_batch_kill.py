@@ -122,3 +122,38 @@ def test_sigkill_mid_run_then_skip_existing(tmp_path):
     assert len(finals) == N_FILES
     for path in finals:
         check_output(path, inputs[str(path.relative_to(out).with_suffix(".ply"))])
+
+
+def test_ctrl_c_mid_run_stops_the_workers_and_leaves_complete_outputs(tmp_path):
+    """SIGINT to the process group (what Ctrl-C sends): the parent tells the workers to
+    stop, each commits the files it finished; exit 130, no temporary, no worker left."""
+    src, out = tmp_path / "in", tmp_path / "out"
+    inputs = make_inputs(src)
+    proc = subprocess.Popen(
+        batch_cmd(src, out, "-j", "2", "--no-progress"),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
+    deadline = time.monotonic() + 60
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            finals, _ = finals_and_temps(out) if out.exists() else ([], [])
+            if len(finals) >= 4:
+                break
+            time.sleep(0.01)
+        os.killpg(proc.pid, signal.SIGINT)
+        proc.wait(timeout=90)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    stderr = proc.stderr.read().decode() if proc.stderr else ""
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and "interrupted" in stderr
+    with pytest.raises(ProcessLookupError):  # the group is empty: no worker left behind
+        os.killpg(proc.pid, 0)
+    finals, temps = finals_and_temps(out)
+    assert temps == []
+    assert 4 <= len(finals) < N_FILES
+    for path in finals:
+        check_output(path, inputs[str(path.relative_to(out).with_suffix(".ply"))])
