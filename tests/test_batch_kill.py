@@ -4,7 +4,8 @@
 The batch runs in its own process group with ``-j 2``; the test waits until a few outputs
 exist, SIGKILLs the whole group (the parent and its workers, as an OOM kill or a lost node
 would), then checks every output file by reading it with trimesh and comparing it with
-``2·v + (1, 2, 3)`` computed here from the inputs.
+``2·v + (1, 2, 3)`` computed here from the inputs. Ctrl-C (SIGINT to the group) stops
+the workers between files: only complete outputs, no temporary, no process left.
 """
 
 from __future__ import annotations

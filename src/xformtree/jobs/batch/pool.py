@@ -22,7 +22,7 @@ import contextlib
 import dataclasses
 import time
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -93,6 +93,8 @@ def _worker(conn: Any) -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(signal, "SIGPIPE"):  # the parent gone: end quietly
+        signal.signal(signal.SIGPIPE, signal.SIG_DFL)
     stopped = False
 
     def stop() -> bool:
@@ -156,7 +158,8 @@ class _Pool:
         chunk = [self.pending.popleft() for _ in range(min(size, len(self.pending)))]
         slot.chunk = {t.index: t for t in chunk}
         slot.current = None
-        slot.conn.send(chunk)
+        with contextlib.suppress(OSError):  # a worker just died: its sentinel tells
+            slot.conn.send(chunk)
 
     def retire(self, slot: _Slot, message: Any) -> None:
         with contextlib.suppress(OSError):
@@ -186,7 +189,8 @@ class _Pool:
     def replace(self, slot: _Slot, fail: Callable[[FileTask], FileResult]) -> None:
         """``slot``'s worker is dead or overran: kill and reap it, remove its temporaries,
         fail its current file (``fail(task)``), put the rest of its chunk back first in
-        line (a file is tried at most :data:`_RETRIES` more times)."""
+        line (a file is tried again at most :data:`_RETRIES` times when its worker died
+        between files, where no file is to blame)."""
         if slot.process.is_alive():
             slot.process.kill()
         slot.process.join()
@@ -199,10 +203,11 @@ class _Pool:
             if index == slot.current:
                 self.record(fail(task))
                 continue
-            self.tries[index] = self.tries.get(index, 0) + 1
-            if self.tries[index] > _RETRIES:
-                self.record(_failed(task, CRASHED))
-                continue
+            if slot.current is None:  # died between files: none of them is to blame
+                self.tries[index] = self.tries.get(index, 0) + 1
+                if self.tries[index] > _RETRIES:
+                    self.record(_failed(task, CRASHED))
+                    continue
             if not task.output_existed:  # a group cut mid-commit may have renamed it
                 task = dataclasses.replace(task, overwrite=True, skip_existing=False)
             back.append(task)
@@ -277,8 +282,26 @@ def run_pool(
     as it is committed (in completion order). ``timeout``: seconds one file may take."""
     preload(tasks)
     pool = _Pool(max(1, workers), timeout, record)
+    with _pipes_raise():
+        try:
+            pool.run(tasks)
+        except BaseException:
+            pool.stop()
+            raise
+
+
+@contextlib.contextmanager
+def _pipes_raise() -> Iterator[None]:
+    """While the pool runs, a write to a worker that just died raises (handled) instead of
+    killing this process with SIGPIPE (which a command-line tool restores)."""
+    import signal
+
+    old = None
+    if hasattr(signal, "SIGPIPE"):
+        with contextlib.suppress(ValueError):  # not the main thread: left as it is
+            old = signal.signal(signal.SIGPIPE, signal.SIG_IGN)
     try:
-        pool.run(tasks)
-    except BaseException:
-        pool.stop()
-        raise
+        yield
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGPIPE, old)
