@@ -125,6 +125,7 @@ next run deletes; those of workers killed during a run are deleted at its end), 
 rerunning it with --skip-existing does the rest. When the command returns, every output
 it reports written is on the disk. --no-fsync skips the flushes: still complete files
 after a kill, not after a power loss.
+
 -j N starts N worker processes once and feeds them files in chunks. --timeout S: a file
 that takes longer than S seconds (a file that hangs or is too big to parse) fails with
 "timed out after S s", its worker is replaced, nothing of it is left, the others go on
