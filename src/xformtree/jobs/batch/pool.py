@@ -30,14 +30,14 @@ from ...io import atomic
 from .tasks import FileResult, FileTask
 from .work import edits_whole, process_files
 
-__all__ = ["CHUNK_MAX", "CRASHED", "preload", "run_pool", "timed_out"]
+__all__ = ["CHUNK_MAX", "CRASHED", "heavy_modules", "preload", "run_pool", "timed_out"]
 
 #: The most files one chunk holds.
 CHUNK_MAX = 16
 #: What a file whose worker died gets as its error (after the input path).
 CRASHED = "the worker process died on this file (a crash?)"
 _USD = {".usd", ".usda", ".usdc", ".usdz"}
-_RETRIES = 2  # a file is tried again this often when a worker dies before it starts it
+_RETRIES = 2  # a file is tried again this often when its worker dies between files
 
 
 def timed_out(task: FileTask, seconds: float) -> FileResult:
