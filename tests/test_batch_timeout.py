@@ -51,12 +51,15 @@ def Xform "Cube"
 
 @pytest.fixture(scope="module")
 def slow_usda(tmp_path_factory) -> Path:
-    """A USD file pxr takes seconds to open (written once for the module)."""
+    """A USD file pxr takes seconds to open (written once for the module, a block of
+    prims at a time)."""
     path = tmp_path_factory.mktemp("slow") / "m_slow.usda"
-    body = "".join(f'    def Xform "p{i}"\n    {{\n    }}\n' for i in range(SLOW_PRIMS))
-    path.write_text(
-        f'#usda 1.0\n(\n    defaultPrim = "Root"\n)\n\ndef Xform "Root"\n{{\n{body}}}\n'
-    )
+    with path.open("w") as fh:
+        fh.write('#usda 1.0\n(\n    defaultPrim = "Root"\n)\n\ndef Xform "Root"\n{\n')
+        for start in range(0, SLOW_PRIMS, 100_000):
+            stop = min(start + 100_000, SLOW_PRIMS)
+            fh.write("".join(f'    def Xform "p{i}"\n    {{\n    }}\n' for i in range(start, stop)))
+        fh.write("}\n")
     return path
 
 
@@ -129,14 +132,19 @@ def test_a_file_past_the_timeout_fails_alone_and_the_batch_goes_on(inputs, tmp_p
 
 def test_the_slow_input_takes_longer_than_the_timeout_to_parse(slow_usda):
     """What stops the slow file above is the timeout: pxr alone needs longer than it just
-    to parse the file (the batch does that and more: compose, edit, write)."""
-    from pxr import Sdf
-
-    start = time.monotonic()
-    layer = Sdf.Layer.OpenAsAnonymous(str(slow_usda))
-    seconds = time.monotonic() - start
-    assert layer is not None and len(layer.GetPrimAtPath("/Root").nameChildren) == SLOW_PRIMS
-    assert seconds > TIMEOUT
+    to parse the file (the batch does that and more: compose, edit, write). Parsed in a
+    child process, so this one's memory stays small."""
+    code = (
+        "import sys, time\nfrom pxr import Sdf\nstart = time.monotonic()\n"
+        "layer = Sdf.Layer.OpenAsAnonymous(sys.argv[1])\nseconds = time.monotonic() - start\n"
+        "print(seconds, len(layer.GetPrimAtPath('/Root').nameChildren))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code, str(slow_usda)],
+                          capture_output=True, text=True, timeout=300, check=False)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    seconds, prims = proc.stdout.split()
+    assert int(prims) == SLOW_PRIMS
+    assert float(seconds) > TIMEOUT
 
 
 def test_timeout_is_refused_with_dask_and_must_be_positive(inputs, tmp_path):
