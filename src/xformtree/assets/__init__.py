@@ -1,5 +1,6 @@
-"""Lossless edits of whole asset files (glTF, USD): a transform put above the roots, or
-baked into the geometry, with everything else in the file kept.
+"""Lossless edits of whole asset files (glTF, USD; OBJ, PLY, STL, OFF baked in place): a
+transform put above the roots, or baked into the geometry, with everything else in the file
+kept.
 
 Entry point: :func:`edit_asset` (``xformtree.assets.edit``). Every loss a mode cannot
 avoid is a named :class:`Loss` in the returned :class:`EditResult`; ``strict=True`` makes
@@ -12,7 +13,9 @@ from .losses import EditResult, Loss
 __all__ = ["EDITABLE_EXTENSIONS", "EditResult", "Loss", "edit_asset", "plan_losses"]
 
 #: The file extensions :func:`edit_asset` reads and writes (lowercase, with the dot).
-EDITABLE_EXTENSIONS = (".gltf", ".glb", ".usd", ".usda", ".usdc", ".usdz")
+EDITABLE_EXTENSIONS = (
+    ".gltf", ".glb", ".usd", ".usda", ".usdc", ".usdz", ".obj", ".ply", ".stl", ".off"
+)  # fmt: skip
 
 
 def __getattr__(name: str):  # type: ignore[no-untyped-def]

@@ -4,12 +4,14 @@
 USD (``.usd``/``.usda``/``.usdc``/``.usdz``) file and writes the same kind of file with
 every world-space point p mapped to M·p (M: 4x4, column vectors, affine):
 
-- ``mode="root"`` (the default): the transform is put above the roots (glTF: the roots'
-  own matrices or a new root node; USD: an op on the topmost Xformable prims of the root
-  layer, or the stage metrics with ``metrics``). Everything else is kept.
+- ``mode="root"`` (the default for glTF and USD): the transform is put above the roots
+  (glTF: the roots' own matrices or a new root node; USD: an op on the topmost Xformable
+  prims of the root layer, or the stage metrics with ``metrics``). Everything else is kept.
 - ``mode="bake"``: world-space geometry with identity node transforms
   (:mod:`xformtree.assets.gltf_bake`, :mod:`xformtree.assets.usd_bake`). ``time``
-  freezes animations (glTF: seconds, skins posed too; USD: time codes).
+  freezes animations (glTF: seconds, skins posed too; USD: time codes). OBJ, PLY, STL
+  and OFF files (``.obj .ply .stl .off``) have only this mode, their default: the file's
+  bytes are edited in place (:mod:`xformtree.assets.mesh_edit`).
 
 Losses are returned by name; ``strict=True`` turns any loss into an XformtreeError before
 anything is written. Outputs are written atomically (side files first, the main file
@@ -34,6 +36,7 @@ __all__ = ["GLTF_EXTENSIONS", "USD_EXTENSIONS", "edit_asset", "plan_losses"]
 GLTF_EXTENSIONS = (".gltf", ".glb")
 USD_EXTENSIONS = (".usd", ".usda", ".usdc", ".usdz")
 Mode = Literal["root", "bake"]
+_MESH_EXTENSIONS = (".obj", ".ply", ".stl", ".off")  # assets.mesh_edit, imported when used
 _DEFAULT_WRITE = atomic.WriteOptions()
 
 
@@ -55,7 +58,7 @@ def _run(
     dst: Path,
     matrix: ArrayLike,
     *,
-    mode: Mode,
+    mode: Mode | None,
     time: float | None,
     flatten: bool,
     metrics: dict[str, Any] | None,
@@ -67,6 +70,8 @@ def _run(
 ) -> EditResult:
     m = _check_matrix(matrix)
     ext = src.suffix.lower()
+    if mode is None:
+        mode = "bake" if ext in _MESH_EXTENSIONS else "root"
     if mode not in ("root", "bake"):
         raise XformtreeError(f"unknown mode {mode!r}: expected root or bake")
     if dst.suffix.lower() != ext:
@@ -110,10 +115,18 @@ def _run(
             write=write,
             opts=opts,
         )
+    elif ext in _MESH_EXTENSIONS:
+        from .mesh_edit import mesh_edit
+
+        if time is not None:
+            log.note("time ignored: the file has no animation")
+        if flatten:
+            log.note("flatten ignored: the file has no hierarchy")
+        outputs = mesh_edit(src, dst, m, log, mode=mode, strict=strict, write=write, opts=opts)
     else:
         raise XformtreeError(
             f"not an asset format this edit knows ({ext or 'no extension'}): expected "
-            + ", ".join(GLTF_EXTENSIONS + USD_EXTENSIONS),
+            + ", ".join(GLTF_EXTENSIONS + USD_EXTENSIONS + _MESH_EXTENSIONS),
             file=str(src),
         )
     return EditResult(
@@ -174,7 +187,7 @@ def edit_asset(
     dst: str | os.PathLike[str],
     matrix: ArrayLike,
     *,
-    mode: Mode = "root",
+    mode: Mode | None = None,
     time: float | None = None,
     flatten: bool = False,
     metrics: dict[str, Any] | None = None,
@@ -186,7 +199,8 @@ def edit_asset(
     """Write ``src`` with the transform ``matrix`` applied to ``dst`` (same format).
 
     ``matrix``: (4, 4), column vectors, affine and invertible; world-space points p of
-    the output are M·p. ``mode``: ``"root"`` or ``"bake"`` (see the module docstring).
+    the output are M·p. ``mode``: ``"root"`` or ``"bake"`` (see the module docstring;
+    None: the format's default).
     ``time``: bake mode's frozen time (glTF: seconds, animated nodes and skins; USD: time
     codes). ``flatten``:
     glTF bake: every node a root; USD: one flattened layer. ``metrics``: USD only,
@@ -217,7 +231,7 @@ def plan_losses(
     src: str | os.PathLike[str],
     matrix: ArrayLike,
     *,
-    mode: Mode = "root",
+    mode: Mode | None = None,
     time: float | None = None,
     flatten: bool = False,
     metrics: dict[str, Any] | None = None,

@@ -179,7 +179,7 @@ def _edit_whole(
         task.input,
         out,
         m,
-        mode="bake" if task.mode == "bake" else "root",
+        mode=task.mode,  # type: ignore[arg-type]  # None: the format's default
         time=task.time,
         flatten=task.flatten,
         metrics=metrics,
@@ -220,7 +220,7 @@ def plan_whole(task: FileTask, result: FileResult) -> None:
         planned = plan_losses(
             task.input,
             m,
-            mode="bake" if task.mode == "bake" else "root",
+            mode=task.mode,  # type: ignore[arg-type]  # None: the format's default
             time=task.time,
             flatten=task.flatten,
             metrics=metrics,

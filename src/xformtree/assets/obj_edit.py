@@ -1,0 +1,200 @@
+"""Wavefront OBJ baked in place: the file edited line by line, everything else kept.
+
+Changed: ``v`` positions (``A·p + t``; a ``w`` weight or the ``r g b`` colour extension
+after them kept as written), ``vn`` normals (``A⁻ᵀ·n`` renormalized) and, on a mirror, the
+corner order of every ``f`` face (``f a b c d`` -> ``f a d c b``, each corner keeping its
+``v/vt/vn`` triple). Kept byte for byte: comments, ``vt`` UVs, ``o`` objects, ``g`` groups,
+``s`` smoothing, ``usemtl`` assignments, lines, free-form statements, line ends.
+
+Material libraries (``mtllib``) and the images they name are copied beside the output
+under the same relative names; a name that would leave the output's folder (``..``, an
+absolute path) is copied into it under its base name and the referring line rewritten.
+A library or image that cannot be found is a named loss (the output still names it).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import XformtreeError
+from .losses import LossLog
+from .mesh_text import Edit, floats, format_rows, split_lines
+
+__all__ = ["TEXTURE_KEYS", "edit_obj", "obj_lines", "obj_material_files"]
+
+#: .mtl statements whose last argument is an image file.
+TEXTURE_KEYS = frozenset(
+    b"map_ka map_kd map_ks map_ns map_d map_bump bump disp decal refl map_pr map_pm map_ps "
+    b"map_ke map_rma map_orm norm map_tr".split()
+)
+
+
+def obj_lines(data: bytes) -> tuple[list[bytes], list[bytes], dict[bytes, list[int]]]:
+    """The lines of an OBJ (continuations joined), their ends, and the line numbers
+    (0-based) of each statement kind: ``v``, ``vn``, ``vt``, ``f``, ``mtllib`` and the
+    others that say what the file holds (``o``, ``g``, ``usemtl``, ``l``, ``curv``)."""
+    if b"\\\n" in data or b"\\\r\n" in data:
+        data = data.replace(b"\\\r\n", b" ").replace(b"\\\n", b" ")
+    lines, ends = split_lines(data)
+    kinds: dict[bytes, list[int]] = {}
+    for i, line in enumerate(lines):
+        head = line.split(None, 1)[:1]
+        if head:
+            kinds.setdefault(head[0], []).append(i)
+    return lines, ends, kinds
+
+
+def _indent(line: bytes) -> bytes:
+    return line[: len(line) - len(line.lstrip())]
+
+
+def _rewrite_numbers(
+    lines: list[bytes], idx: list[int], values: np.ndarray, key: bytes, tails: list[list[bytes]]
+) -> None:
+    for i, text, tail in zip(idx, format_rows(values), tails, strict=True):
+        rest = b" " + b" ".join(tail) if tail else b""
+        lines[i] = _indent(lines[i]) + key + b" " + text + rest
+
+
+def edit_obj(src: Path, edit: Edit, log: LossLog) -> tuple[bytes, dict[str, bytes]]:
+    """The edited OBJ's bytes and its side files (names relative to the output's folder
+    -> bytes: material libraries and their images). Counts go to ``log``."""
+    path = str(src)
+    lines, ends, kinds = obj_lines(src.read_bytes())
+    v_idx, vn_idx, f_idx = kinds.get(b"v", []), kinds.get(b"vn", []), kinds.get(b"f", [])
+    rows = [lines[i].split() for i in v_idx]
+    pts = floats(rows, 1, 3, path, [i + 1 for i in v_idx])
+    new = edit.points(pts)
+    if not np.isfinite(new).all():
+        raise XformtreeError("the transformed positions are not finite", file=path)
+    _rewrite_numbers(lines, v_idx, new, b"v", [r[4:] for r in rows])
+    if vn_idx:
+        nrows = [lines[i].split() for i in vn_idx]
+        nrm = floats(nrows, 1, 3, path, [i + 1 for i in vn_idx])
+        _rewrite_numbers(lines, vn_idx, edit.normals(nrm), b"vn", [r[4:] for r in nrows])
+    if edit.mirror:
+        for i in f_idx:
+            t = lines[i].split()
+            if len(t) > 3:
+                lines[i] = _indent(lines[i]) + b" ".join([t[0], t[1], *t[:1:-1]])
+    side = _materials(src, lines, kinds.get(b"mtllib", []), log)
+    log.counts = {"vertices": len(v_idx), "faces": len(f_idx), "meshes": 1}
+    body = b"".join(line + end for line, end in zip(lines, ends, strict=True))
+    return body, side
+
+
+def _safe(name: str) -> bool:
+    """A relative name that stays inside the folder it is relative to."""
+    p = Path(name)
+    return not p.is_absolute() and ".." not in p.parts and not name.startswith(("/", "\\"))
+
+
+class _Placer:
+    """Where side files go in the output folder: their own relative name when it stays
+    inside, else their base name (made unique)."""
+
+    def __init__(self) -> None:
+        self.taken: dict[str, Path] = {}
+
+    def place(self, name: str, source: Path, folder: Path = Path()) -> str:
+        """The output name of ``source`` (named ``name`` relative to ``folder``)."""
+        name = name.replace("\\", "/")
+        out = name if _safe(name) else Path(name).name
+        base, n = Path(out), 1
+        while self.taken.get((folder / out).as_posix(), source.resolve()) != source.resolve():
+            n += 1
+            out = base.with_name(f"{base.stem}_{n}{base.suffix}").as_posix()
+        self.taken[(folder / out).as_posix()] = source.resolve()
+        return out
+
+
+def _names(rest: bytes, folder: Path) -> list[bytes]:
+    """The file names of an ``mtllib`` line (the whole rest when it names one file with
+    spaces, else its words)."""
+    rest = rest.strip()
+    if (folder / os.fsdecode(rest)).is_file():
+        return [rest]
+    return rest.split()
+
+
+def _materials(src: Path, lines: list[bytes], idx: list[int], log: LossLog) -> dict[str, bytes]:
+    side: dict[str, bytes] = {}
+    placer = _Placer()
+    for i in idx:
+        names = _names(lines[i].lstrip()[len(b"mtllib") :], src.parent)
+        placed = []
+        for raw in names:
+            name = os.fsdecode(raw)
+            lib = src.parent / name
+            if not lib.is_file():
+                log.loss(
+                    "missing-material-library",
+                    f"material library {name} not found: the output names it as the input did",
+                )
+                placed.append(raw)
+                continue
+            out = placer.place(name, lib)
+            placed.append(os.fsencode(out))
+            if out not in side:
+                side[out] = _mtl(lib, Path(out).parent, placer, side, log)
+        if placed != names:
+            lines[i] = _indent(lines[i]) + b"mtllib " + b" ".join(placed)
+    return side
+
+
+def _mtl(lib: Path, folder: Path, placer: _Placer, side: dict[str, bytes], log: LossLog) -> bytes:
+    """The .mtl's bytes for the output (an image name rewritten only where the image had
+    to move); its images are added to ``side`` (names relative to the output's folder;
+    ``folder``: the .mtl's folder relative to it, which image names are relative to)."""
+    data = lib.read_bytes()
+    lines, ends = split_lines(data)
+    changed = False
+    for j, line in enumerate(lines):
+        t = line.split()
+        if len(t) < 2 or t[0].lower() not in TEXTURE_KEYS:
+            continue
+        raw = _image_name(t[1:], lib.parent)
+        name = os.fsdecode(raw)
+        image = lib.parent / name
+        if not image.is_file():
+            log.loss(
+                "missing-texture",
+                f"texture {name} (named by {lib.name}) not found: the output names it as the "
+                "input did",
+            )
+            continue
+        out = placer.place(name, image, folder)
+        side[(folder / out).as_posix()] = image.read_bytes()
+        if out != name.replace("\\", "/"):
+            stripped = line.rstrip()
+            lines[j] = stripped[: len(stripped) - len(raw)] + os.fsencode(out)
+            changed = True
+    if not changed:
+        return data
+    return b"".join(line + end for line, end in zip(lines, ends, strict=True))
+
+
+def _image_name(args: list[bytes], folder: Path) -> bytes:
+    """The file name at the end of a texture statement's arguments (options come first):
+    the shortest run of last words naming an existing file (names may hold spaces), else
+    the last word."""
+    for k in range(1, len(args) + 1):
+        name = b" ".join(args[-k:])
+        if (folder / os.fsdecode(name)).is_file():
+            return name
+    return args[-1]
+
+
+def obj_material_files(src: Path) -> list[Path]:
+    """The material libraries and images an OBJ names that exist (what its edit copies)."""
+    lines, _, kinds = obj_lines(src.read_bytes())
+    found: list[Path] = []
+    for i in kinds.get(b"mtllib", []):
+        for raw in _names(lines[i].lstrip()[len(b"mtllib") :], src.parent):
+            lib = src.parent / os.fsdecode(raw)
+            if lib.is_file():
+                found.append(lib)
+    return found
