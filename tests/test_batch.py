@@ -426,16 +426,16 @@ def test_help_documents_the_order():
     reason="the crashing reader is patched in before the workers fork",
 )
 def test_a_crashing_worker_fails_only_its_file(assets, tmp_path, monkeypatch):
-    import xformtree.mesh.formats as meshio
+    from xformtree.jobs.batch import work
 
-    real_read = meshio.read_mesh_file
+    real_check = work.not_regular
 
-    def read(path, fmt=None):
+    def check(path):
         if Path(path).name == "crash.obj":
             os._exit(70)  # what a segfault in a reader looks like to the pool
-        return real_read(path, fmt)
+        return real_check(path)
 
-    monkeypatch.setattr(meshio, "read_mesh_file", read)
+    monkeypatch.setattr(work, "not_regular", check)
     # 35 files: two per submission, so the crash also takes a finished neighbour down
     shutil.copy(assets / "props" / "ball.obj", assets / "props" / "crash.obj")
     report = tmp_path / "r.json"

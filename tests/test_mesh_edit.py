@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import shutil
 import struct
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -95,13 +96,32 @@ def obj_rows(text: str, key: str) -> list[list[str]]:
     return [line.split()[1:] for line in text.splitlines() if line.split()[:1] == [key]]
 
 
+def png(rgb: tuple[int, int, int]) -> bytes:
+    """A 1x1 PNG image, written by hand (signature, IHDR, IDAT, IEND)."""
+
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        crc = zlib.crc32(kind + body) & 0xFFFFFFFF
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", crc)
+
+    ihdr = struct.pack(">IIBBBBB", 1, 1, 8, 2, 0, 0, 0)
+    return (
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", ihdr)
+        + chunk(b"IDAT", zlib.compress(bytes([0, *rgb])))
+        + chunk(b"IEND", b"")
+    )
+
+
+WOOD, METAL = png((150, 100, 50)), png((200, 200, 210))
+
+
 def write_obj_scene(folder: Path) -> Path:
     (folder / "textures").mkdir(parents=True)
     (folder.parent / "shared images").mkdir()
     (folder / "scene.obj").write_text(OBJ)
     (folder / "scene.mtl").write_text(MTL)
-    (folder / "textures" / "wood.png").write_bytes(b"\x89PNG wood")
-    (folder.parent / "shared images" / "metal.png").write_bytes(b"\x89PNG metal")
+    (folder / "textures" / "wood.png").write_bytes(WOOD)
+    (folder.parent / "shared images" / "metal.png").write_bytes(METAL)
     return folder / "scene.obj"
 
 
@@ -130,8 +150,8 @@ def test_obj_keeps_everything_but_geometry(tmp_path: Path, m: np.ndarray) -> Non
     mtl = (dst.parent / "scene.mtl").read_text()
     assert "map_Kd textures/wood.png" in mtl
     assert "map_Ks -bm 0.5 metal.png" in mtl  # moved inside the output folder
-    assert (dst.parent / "textures/wood.png").read_bytes() == b"\x89PNG wood"
-    assert (dst.parent / "metal.png").read_bytes() == b"\x89PNG metal"
+    assert (dst.parent / "textures/wood.png").read_bytes() == WOOD
+    assert (dst.parent / "metal.png").read_bytes() == METAL
     assert not (tmp_path / "shared images" / "scene.mtl").exists()
     assert sorted(p.name for p in result.outputs) == sorted(
         ["scene.obj", "scene.mtl", "wood.png", "metal.png"]

@@ -136,7 +136,10 @@ PLY, STL, OFF) writes world-space geometry with identity transforms (--flatten: 
 level). Materials, textures, UV sets, skins, animations, cameras, extensions, variants,
 references and payloads are kept; what a mode cannot keep is a warning per file
 (--strict: the file fails). Animated or skinned files are baked only at --time T
-(glTF: seconds; USD: time codes).
+(glTF: seconds; USD: time codes). OBJ, PLY, STL and OFF files are edited in place:
+UVs, colours, groups, materials (.mtl and images copied beside the output), PLY
+properties and encoding, STL headers and attribute bytes are kept. --to FORMAT converts,
+and each file's warnings name what it lost.
 
 \b
 Example:

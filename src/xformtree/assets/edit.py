@@ -40,7 +40,7 @@ _MESH_EXTENSIONS = (".obj", ".ply", ".stl", ".off")  # assets.mesh_edit, importe
 _DEFAULT_WRITE = atomic.WriteOptions()
 
 
-def _check_matrix(matrix: ArrayLike) -> np.ndarray:
+def _check_matrix(matrix: ArrayLike, det: bool = True) -> np.ndarray:
     m = np.asarray(matrix, dtype=np.float64)
     if m.shape != (4, 4):
         raise XformtreeError(f"Expected `matrix` to have shape (4, 4), got {m.shape}")
@@ -48,7 +48,7 @@ def _check_matrix(matrix: ArrayLike) -> np.ndarray:
         raise XformtreeError("the transform has non-finite entries")
     if not np.allclose(m[3], (0.0, 0.0, 0.0, 1.0), rtol=0, atol=1e-12):
         raise XformtreeError("the transform is projective (last row is not 0 0 0 1)")
-    if abs(np.linalg.det(m[:3, :3])) < 1e-300:
+    if det and abs(np.linalg.det(m[:3, :3])) < 1e-300:
         raise XformtreeError("the transform is singular (det = 0)")
     return m
 
@@ -68,8 +68,9 @@ def _run(
     write: bool,
     opts: atomic.WriteOptions,
 ) -> EditResult:
-    m = _check_matrix(matrix)
     ext = src.suffix.lower()
+    # mesh files: a relative singularity test, then whether the 32-bit result collapses
+    m = _check_matrix(matrix, det=ext not in _MESH_EXTENSIONS)
     if mode is None:
         mode = "bake" if ext in _MESH_EXTENSIONS else "root"
     if mode not in ("root", "bake"):

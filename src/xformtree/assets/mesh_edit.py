@@ -44,6 +44,8 @@ def mesh_edit(
         raise XformtreeError(ROOT_REFUSED, file=str(src))
     edit = Edit.of(m)
     ext = src.suffix.lower()
+    if src.stat().st_size == 0:
+        raise XformtreeError(f"no mesh found in this {ext[1:]} file (it is empty)", file=str(src))
     side: dict[str, bytes] = {}
     if ext == ".obj":
         from .obj_edit import edit_obj
@@ -61,6 +63,8 @@ def mesh_edit(
         from .stl_off_edit import edit_off
 
         body = edit_off(src, edit, log)
+    if not log.counts.get("vertices"):
+        raise XformtreeError(f"no mesh found in this {ext[1:]} file", file=str(src))
     raise_if_strict(log.losses, strict, str(src))
     if not write:
         return [dst]

@@ -16,7 +16,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import XformtreeError
-from ..mesh.bake import check_bakeable, transform_normals_fast, transform_points_fast
+from ..mesh.bake import (
+    check_bakeable,
+    check_float32_result,
+    transform_normals_fast,
+    transform_points_fast,
+)
+from ..mesh.model import Mesh
 
 __all__ = [
     "Edit",
@@ -41,7 +47,12 @@ class Edit:
         return cls(m, det < 0)
 
     def points(self, p: Array) -> Array:
-        return transform_points_fast(p, self.m)
+        """``A·p + t``; XformtreeError if the result is not finite, overflows 32-bit floats
+        or collapses the points to one (the checks of :func:`check_float32_result`)."""
+        out = transform_points_fast(p, self.m)
+        empty = np.zeros(0, dtype=np.int64)
+        check_float32_result([Mesh("", p, empty, empty)], [Mesh("", out, empty, empty)])
+        return out
 
     def normals(self, n: Array) -> Array:
         return transform_normals_fast(n, self.m)

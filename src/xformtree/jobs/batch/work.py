@@ -58,6 +58,7 @@ def _process(
     """:func:`process_file`; with ``deferred``, the output stays under its temporary name
     until ``deferred.commit()`` (see :func:`process_files`); ``made``: output folders
     created already in this run (one mkdir per folder, not per file)."""
+    from ...assets.conversion import conversion_warnings
     from ...errors import XformtreeWarning
     from ...mesh.bake import bake, check_float32_result
     from ...mesh.formats import Asset, read_mesh_file, write_mesh_file
@@ -96,6 +97,7 @@ def _process(
                     file=task.input,
                 )
             asset = read_mesh_file(task.input)
+            lost = conversion_warnings(task.input, task.fmt, task.strict, asset)  # --to
             m = task.transform.matrix(asset.bounds if task.transform.needs_bounds else None)
             baked = [bake(mesh, m) for mesh in asset.meshes]
             check_float32_result(asset.meshes, baked)
@@ -109,6 +111,7 @@ def _process(
             result.faces = sum(b.n_faces for b in baked)
             result.meshes = len(baked)
             result.matrix = m.tolist()
+            result.warnings += lost
         except atomic.OutputExists as e:  # another run wrote it since: what it asked for
             if deferred is not None:
                 deferred.discard(task.index)
@@ -199,6 +202,7 @@ def plan_whole(task: FileTask, result: FileResult) -> None:
     """For a dry run: what editing ``task``'s file whole would lose (``result.warnings``)
     or why it would fail (``result`` failed); other files are left as they are."""
     if not _whole(task) and task.mode != "root":
+        _plan_conversion(task, result)
         return
     from ...assets import plan_losses
 
@@ -228,6 +232,16 @@ def plan_whole(task: FileTask, result: FileResult) -> None:
         )
         result.warnings += [f"{task.input}: {w}" for w in planned.warnings]
         result.matrix = m.tolist()
+    except Exception as e:  # the reason the run would fail this file
+        result.status, result.error = "failed", message(e, task.input)
+
+
+def _plan_conversion(task: FileTask, result: FileResult) -> None:
+    """For a dry run: what converting ``task``'s file to another format would lose."""
+    from ...assets.conversion import conversion_warnings
+
+    try:
+        result.warnings += conversion_warnings(task.input, task.fmt, task.strict)
     except Exception as e:  # the reason the run would fail this file
         result.status, result.error = "failed", message(e, task.input)
 
