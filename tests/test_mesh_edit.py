@@ -469,3 +469,73 @@ def test_plan_losses_writes_nothing(tmp_path: Path) -> None:
         "scene.obj",
         "textures",
     ]
+
+
+# ------------------------------------------------------------------- layouts and errors
+
+
+@pytest.mark.parametrize("text", [True, False], ids=["ascii", "binary"])
+def test_ply_one_corner_list_of_mixed_polygons(tmp_path: Path, text: bool) -> None:
+    """The usual face element (one list, first): triangles and quads mixed, mirrored."""
+    rng = np.random.default_rng(3)
+    n = 40
+    vert = np.zeros(n, dtype=[("x", "f8"), ("y", "f8"), ("z", "f8")])
+    for k in "xyz":
+        vert[k] = rng.uniform(-5, 5, n)
+    corners = [rng.choice(n, 3 + i % 3, replace=False).astype("i4") for i in range(50)]
+    face = np.empty(len(corners), dtype=[("vertex_indices", "O")])
+    for i, c in enumerate(corners):
+        face[i] = (c,)
+    data = plyfile.PlyData(
+        [plyfile.PlyElement.describe(vert, "vertex"), plyfile.PlyElement.describe(face, "face")],
+        text=text,
+    )
+    src, dst = tmp_path / "m.ply", tmp_path / "o" / "m.ply"
+    data.write(str(src))
+    edit_asset(src, dst, MIRROR)
+    b = plyfile.PlyData.read(str(dst))
+    p = np.stack([vert[k] for k in "xyz"], axis=1)
+    q = np.stack([b["vertex"].data[k] for k in "xyz"], axis=1)
+    np.testing.assert_allclose(q, apply(MIRROR, p), rtol=1e-12, atol=1e-12)
+    got = [list(r) for r in b["face"].data["vertex_indices"]]
+    assert got == [reversed_corners(list(c)) for c in corners]
+
+
+def test_obj_crlf_and_indentation_are_kept(tmp_path: Path) -> None:
+    src = tmp_path / "w.obj"
+    src.write_bytes(
+        b"# windows\r\nv 0 0 0\r\n  v 1 0 0\r\nv 0 1 0\r\n\tvn 0 0 1\r\nf 1//1 2//1 3//1\r\n"
+    )
+    dst = tmp_path / "o" / "w.obj"
+    edit_asset(src, dst, MIRROR)
+    out = dst.read_bytes()
+    assert out.count(b"\r\n") == 6 and out.count(b"\n") == 6
+    lines = out.decode().split("\r\n")
+    assert lines[0] == "# windows" and lines[2].startswith("  v ") and lines[4].startswith("\tvn ")
+    p = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]])
+    q = np.array([x.split()[1:] for x in lines[1:4]], dtype=float)
+    np.testing.assert_allclose(q, apply(MIRROR, p), atol=1e-12)
+    assert lines[5] == "f 1//1 3//1 2//1"
+
+
+@pytest.mark.parametrize(
+    ("name", "body", "line"),
+    [
+        ("bad.obj", "v 0 0 0\nv 1 zero 0\nf 1 2 1\n", 2),
+        ("bad.off", "OFF\n2 0 0\n0 0 0\n1 x 0\n", 4),
+        (
+            "bad.stl",
+            "solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 q\n"
+            "vertex 0 1 0\nendloop\nendfacet\nendsolid s\n",
+            5,
+        ),
+    ],  # fmt: skip
+)
+def test_a_bad_number_names_its_line(tmp_path: Path, name: str, body: str, line: int) -> None:
+    src = tmp_path / name
+    src.write_text(body)
+    with pytest.raises(XformtreeError) as e:
+        edit_asset(src, tmp_path / "o" / name, PLAIN)
+    assert e.value.file == str(src) and e.value.line == line
+    r = xft("batch", str(src), "-o", str(tmp_path / "b"))
+    assert r.exit_code == 1 and f"{src}:{line}" in r.stderr

@@ -185,32 +185,44 @@ def _count(n: int, what: str, plural: str | None = None) -> str:
 
 
 def _obj(path: Path) -> dict[str, str]:
+    import numpy as np
+
     from .obj_edit import TEXTURE_KEYS, obj_lines, obj_material_files
 
-    lines, _, kinds = obj_lines(path.read_bytes())
+    text, kinds = obj_lines(path.read_bytes())
+    lines = text.lines
+    none = np.zeros(0, dtype=np.int64)
+
+    def widths(key: bytes) -> np.ndarray:
+        rows = lines[kinds.get(key, none)].tolist()
+        return np.fromiter((len(r.split()) for r in rows), dtype=np.int64, count=len(rows))
+
     out: dict[str, str] = {}
     if b"vt" in kinds:
         out["uvs"] = _count(len(kinds[b"vt"]), "texture coordinate")
     if b"vn" in kinds:
         out["normals"] = _count(len(kinds[b"vn"]), "normal")
-    coloured = sum(len(lines[i].split()) >= 7 for i in kinds.get(b"v", []))
+    coloured = int(np.count_nonzero(widths(b"v") >= 7))
     if coloured:
         out["vertex-colors"] = _count(coloured, "coloured vertex", "coloured vertices")
-    polys = sum(len(lines[i].split()) > 4 for i in kinds.get(b"f", []))
+    polys = int(np.count_nonzero(widths(b"f") > 4))
     if polys:
         out["polygons"] = _count(polys, "face") + " with more than 3 corners"
-    names = {lines[i] for k in (b"o", b"g") for i in kinds.get(k, [])}
+    names = {lines[i] for k in (b"o", b"g") for i in kinds.get(k, none).tolist()}
     if len(names) > 1:
         out["objects"] = _count(len(names), "object or group", "objects and groups")
-    smooth = [i for i in kinds.get(b"s", []) if lines[i].split()[1:2] not in ([b"off"], [b"0"])]
+    smooth = [
+        i for i in kinds.get(b"s", none).tolist() if lines[i].split()[1:2] not in ([b"off"], [b"0"])
+    ]
     if smooth:
         out["smoothing-groups"] = _count(len(smooth), "s statement")
-    if b"l" in kinds or b"p" in kinds:
-        out["lines"] = _count(len(kinds.get(b"l", [])) + len(kinds.get(b"p", [])), "element")
+    n_lines = len(kinds.get(b"l", none)) + len(kinds.get(b"p", none))
+    if n_lines:
+        out["lines"] = _count(n_lines, "element")
     if any(k in kinds for k in (b"curv", b"surf", b"curv2", b"cstype")):
         out["free-form"] = "curv/surf statements"
     libs = obj_material_files(path)
-    used = {lines[i].split(None, 1)[-1].strip() for i in kinds.get(b"usemtl", [])}
+    used = {lines[i].split(None, 1)[-1].strip() for i in kinds.get(b"usemtl", none).tolist()}
     if used or libs:
         out["materials"] = _count(len(used), "material") if used else "a material library"
     images = set()
@@ -314,7 +326,7 @@ def _stl(path: Path) -> dict[str, str]:
 def _off(path: Path) -> dict[str, str]:
     from .stl_off_edit import off_layout
 
-    lines, _, flags, _, f_idx = off_layout(path.read_bytes(), str(path))
+    text, flags, _, f_idx = off_layout(path.read_bytes(), str(path))
     nv, nf = flags["counts"]  # type: ignore[misc]
     out: dict[str, str] = {}
     if flags["normals"]:
@@ -323,7 +335,7 @@ def _off(path: Path) -> dict[str, str]:
         out["vertex-colors"] = _count(nv, "vertex", "vertices")
     if flags["st"]:
         out["uvs"] = _count(nv, "vertex", "vertices")
-    rows = [lines[i].split() for i in f_idx]
+    rows = [r.split() for r in text.lines[f_idx].tolist()]
     sizes = [int(r[0]) for r in rows if r and r[0].isdigit()]
     if any(len(r) > 1 + int(r[0]) for r in rows if r and r[0].isdigit()):
         out["face-colors"] = "coloured faces"

@@ -18,10 +18,10 @@ import os
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
-from ..errors import XformtreeError
 from .losses import LossLog
-from .mesh_text import Edit, floats, format_rows, split_lines
+from .mesh_text import Edit, Text, reverse_faces, rewrite, split_lines
 
 __all__ = ["TEXTURE_KEYS", "edit_obj", "obj_lines", "obj_material_files"]
 
@@ -32,58 +32,47 @@ TEXTURE_KEYS = frozenset(
 )
 
 
-def obj_lines(data: bytes) -> tuple[list[bytes], list[bytes], dict[bytes, list[int]]]:
-    """The lines of an OBJ (continuations joined), their ends, and the line numbers
-    (0-based) of each statement kind: ``v``, ``vn``, ``vt``, ``f``, ``mtllib`` and the
-    others that say what the file holds (``o``, ``g``, ``usemtl``, ``l``, ``curv``)."""
+def obj_lines(data: bytes) -> tuple[Text, dict[bytes, NDArray[np.int64]]]:
+    """An OBJ's lines (continuations joined) and the line numbers (0-based, sorted) of each
+    statement kind: ``v``, ``vn``, ``vt``, ``f`` found with array comparisons, the rest
+    (``o``, ``g``, ``usemtl``, ``mtllib``, ``l``, ``curv``, indented lines) by their first
+    word."""
     if b"\\\n" in data or b"\\\r\n" in data:
         data = data.replace(b"\\\r\n", b" ").replace(b"\\\n", b" ")
-    lines, ends = split_lines(data)
-    kinds: dict[bytes, list[int]] = {}
-    for i, line in enumerate(lines):
-        head = line.split(None, 1)[:1]
+    text = Text(data)
+    kinds = {k: text.starting(k) for k in (b"v", b"vn", b"vt", b"f")}
+    known = np.zeros(len(text), dtype=bool)
+    for idx in kinds.values():
+        known[idx] = True
+    h0 = text.head[:, 0]
+    extra: dict[bytes, list[int]] = {}
+    for i in np.flatnonzero(~known & (h0 != 0) & (h0 != ord("#"))).tolist():
+        head = text.lines[i].split(None, 1)[:1]
         if head:
-            kinds.setdefault(head[0], []).append(i)
-    return lines, ends, kinds
+            extra.setdefault(head[0], []).append(i)
+    for k, found in extra.items():
+        kinds[k] = np.union1d(kinds.get(k, np.zeros(0, np.int64)), found).astype(np.int64)
+    return text, {k: v for k, v in kinds.items() if v.size}
 
 
 def _indent(line: bytes) -> bytes:
     return line[: len(line) - len(line.lstrip())]
 
 
-def _rewrite_numbers(
-    lines: list[bytes], idx: list[int], values: np.ndarray, key: bytes, tails: list[list[bytes]]
-) -> None:
-    for i, text, tail in zip(idx, format_rows(values), tails, strict=True):
-        rest = b" " + b" ".join(tail) if tail else b""
-        lines[i] = _indent(lines[i]) + key + b" " + text + rest
-
-
 def edit_obj(src: Path, edit: Edit, log: LossLog) -> tuple[bytes, dict[str, bytes]]:
     """The edited OBJ's bytes and its side files (names relative to the output's folder
     -> bytes: material libraries and their images). Counts go to ``log``."""
     path = str(src)
-    lines, ends, kinds = obj_lines(src.read_bytes())
-    v_idx, vn_idx, f_idx = kinds.get(b"v", []), kinds.get(b"vn", []), kinds.get(b"f", [])
-    rows = [lines[i].split() for i in v_idx]
-    pts = floats(rows, 1, 3, path, [i + 1 for i in v_idx])
-    new = edit.points(pts)
-    if not np.isfinite(new).all():
-        raise XformtreeError("the transformed positions are not finite", file=path)
-    _rewrite_numbers(lines, v_idx, new, b"v", [r[4:] for r in rows])
-    if vn_idx:
-        nrows = [lines[i].split() for i in vn_idx]
-        nrm = floats(nrows, 1, 3, path, [i + 1 for i in vn_idx])
-        _rewrite_numbers(lines, vn_idx, edit.normals(nrm), b"vn", [r[4:] for r in nrows])
+    text, kinds = obj_lines(src.read_bytes())
+    none = np.zeros(0, dtype=np.int64)
+    v_idx, f_idx = kinds.get(b"v", none), kinds.get(b"f", none)
+    rewrite(text, v_idx, (1, 2, 3), edit.points, path)
+    rewrite(text, kinds.get(b"vn", none), (1, 2, 3), edit.normals, path)
     if edit.mirror:
-        for i in f_idx:
-            t = lines[i].split()
-            if len(t) > 3:
-                lines[i] = _indent(lines[i]) + b" ".join([t[0], t[1], *t[:1:-1]])
-    side = _materials(src, lines, kinds.get(b"mtllib", []), log)
-    log.counts = {"vertices": len(v_idx), "faces": len(f_idx), "meshes": 1}
-    body = b"".join(line + end for line, end in zip(lines, ends, strict=True))
-    return body, side
+        reverse_faces(text, f_idx, 1, counted=False)
+    side = _materials(src, text, kinds.get(b"mtllib", none).tolist(), log)
+    log.counts = {"vertices": int(v_idx.size), "faces": int(f_idx.size), "meshes": 1}
+    return text.join(), side
 
 
 def _safe(name: str) -> bool:
@@ -120,7 +109,8 @@ def _names(rest: bytes, folder: Path) -> list[bytes]:
     return rest.split()
 
 
-def _materials(src: Path, lines: list[bytes], idx: list[int], log: LossLog) -> dict[str, bytes]:
+def _materials(src: Path, text: Text, idx: list[int], log: LossLog) -> dict[str, bytes]:
+    lines = text.lines
     side: dict[str, bytes] = {}
     placer = _Placer()
     for i in idx:
@@ -190,9 +180,10 @@ def _image_name(args: list[bytes], folder: Path) -> bytes:
 
 def obj_material_files(src: Path) -> list[Path]:
     """The material libraries and images an OBJ names that exist (what its edit copies)."""
-    lines, _, kinds = obj_lines(src.read_bytes())
+    text, kinds = obj_lines(src.read_bytes())
+    lines = text.lines
     found: list[Path] = []
-    for i in kinds.get(b"mtllib", []):
+    for i in kinds.get(b"mtllib", np.zeros(0, np.int64)).tolist():
         for raw in _names(lines[i].lstrip()[len(b"mtllib") :], src.parent):
             lib = src.parent / os.fsdecode(raw)
             if lib.is_file():

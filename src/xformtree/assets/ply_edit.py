@@ -18,10 +18,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..errors import XformtreeError
 from .losses import LossLog
-from .mesh_text import Edit, floats, format_rows, split_lines
+from .mesh_text import Block, Edit, Text, reverse_faces, words
 
 __all__ = ["PlyElement", "PlyHeader", "edit_ply", "read_header"]
 
@@ -128,8 +129,19 @@ def _first_lengths(el: PlyElement, buf: bytes, pos: int, order: str) -> dict[str
     return out
 
 
-def _binary_element(el: PlyElement, buf: bytes, pos: int, order: str, path: str):  # noqa: ANN202
-    """(structured array or None, the element's raw rows as (start, stop) or None, end)."""
+@dataclass
+class VaryingRows:
+    """Rows of a binary element whose lists vary in length: for each list property, each
+    row's count and the offset (in the buffer) of its first value."""
+
+    counts: dict[str, np.ndarray]
+    data: dict[str, np.ndarray]
+
+
+def _binary_element(  # noqa: ANN202
+    el: PlyElement, buf: bytes, pos: int, order: str, path: str
+):
+    """(structured array or None, :class:`VaryingRows` or None, end offset)."""
     if el.count == 0:
         return np.zeros(0, _dtype(el, order, {p.name: 0 for p in el.props})), None, pos
     lengths = _first_lengths(el, buf, pos, order) if el.has_lists else {}
@@ -141,51 +153,80 @@ def _binary_element(el: PlyElement, buf: bytes, pos: int, order: str, path: str)
             return arr, None, end
     if not el.has_lists:
         raise XformtreeError(f"the PLY file ends inside its {el.name} element", file=path)
-    rows = []  # lists of varying length: walk the rows
-    for _ in range(el.count):
-        start = pos
-        for p in el.props:
-            if p.count is None:
-                pos += np.dtype(p.dtype).itemsize
-            else:
-                if pos >= len(buf):
-                    raise XformtreeError(
-                        f"the PLY file ends inside its {el.name} element", file=path
-                    )
-                k = int(np.frombuffer(buf, order + p.count, 1, pos)[0])
-                pos += np.dtype(p.count).itemsize + k * np.dtype(p.dtype).itemsize
-        rows.append((start, pos))
-    if pos > len(buf):
-        raise XformtreeError(f"the PLY file ends inside its {el.name} element", file=path)
-    return None, rows, pos
-
-
-def _reverse_row(el: PlyElement, row: bytes, order: str, corners: str) -> bytes:
-    """One binary row with its corner lists reversed (first corner kept)."""
-    parts: list[np.ndarray | bytes] = []
-    pos = 0
-    n_corners = None
+    # lists of varying length: walk the rows (each row's offsets depend on the last)
+    steps = []
     for p in el.props:
         size = np.dtype(p.dtype).itemsize
         if p.count is None:
-            parts.append(row[pos : pos + size])
-            pos += size
-            continue
-        csize = np.dtype(p.count).itemsize
-        k = int(np.frombuffer(row, order + p.count, 1, pos)[0])
-        vals = np.frombuffer(row, order + p.dtype, k, pos + csize)
-        parts += [row[pos : pos + csize], vals]
-        if p.name == corners:
-            n_corners = k
-        pos += csize + k * size
-    out = []
-    for v in parts:
-        if isinstance(v, np.ndarray):
-            v = _reverse_lists(v[None, :], n_corners)[0] if n_corners else v
-            out.append(v.tobytes())
+            steps.append((None, size, 0))
         else:
-            out.append(v)
-    return b"".join(out)
+            steps.append((np.dtype(order + p.count), np.dtype(p.count).itemsize, size))
+    lists = [p.name for p in el.props if p.count is not None]
+    counts = {n: np.empty(el.count, dtype=np.int64) for n in lists}
+    data = {n: np.empty(el.count, dtype=np.int64) for n in lists}
+    view = memoryview(buf)
+    single = len(steps) == 1 and steps[0][0] is not None and steps[0][1] == 1
+    try:
+        if single:  # one list with a uchar count: the common face element
+            c_name, s = lists[0], steps[0][2]
+            cnt, dat = counts[c_name], data[c_name]
+            for i in range(el.count):
+                k = view[pos]
+                cnt[i] = k
+                dat[i] = pos + 1
+                pos += 1 + k * s
+        else:
+            for i in range(el.count):
+                j = 0
+                for kind, csize, size in steps:
+                    if kind is None:
+                        pos += csize
+                        continue
+                    k = int(np.frombuffer(buf, kind, 1, pos)[0])
+                    counts[lists[j]][i] = k
+                    data[lists[j]][i] = pos + csize
+                    pos += csize + k * size
+                    j += 1
+    except (IndexError, ValueError):
+        pos = len(buf) + 1
+    if pos > len(buf):
+        raise XformtreeError(f"the PLY file ends inside its {el.name} element", file=path)
+    return None, VaryingRows(counts, data), pos
+
+
+def _reverse_varying(
+    el: PlyElement, buf: bytes, start: int, end: int, rows: VaryingRows, corners: str
+) -> bytes:
+    """The element's bytes with each row's corner lists reversed (first corner kept): a
+    byte permutation built with array code. A list whose length is not a multiple of the
+    row's corner count is left as it is."""
+    body = np.frombuffer(buf, np.uint8, end - start, start)
+    perm = np.arange(end - start, dtype=np.int64)
+    k = rows.counts[corners]
+    for p in el.props:
+        if p.count is None:
+            continue
+        kp, dp = rows.counts[p.name], rows.data[p.name] - start
+        ok = (k > 0) & (kp % np.maximum(k, 1) == 0) & (kp > 0)
+        if not ok.any():
+            continue
+        kr, width = k[ok], kp[ok] // k[ok]
+        block = width * np.dtype(p.dtype).itemsize
+        first = np.cumsum(kr) - kr
+        row = np.repeat(np.arange(kr.size), kr)
+        c = np.arange(row.size) - first[row]
+        src_c = (kr[row] - c) % kr[row]
+        base, size = dp[ok][row], block[row]
+        if np.all(size == size[0]):
+            b = np.arange(size[0])
+            dst = (base + c * size)[:, None] + b
+            src = (base + src_c * size)[:, None] + b
+            perm[dst.ravel()] = src.ravel()
+        else:
+            owner = np.repeat(np.arange(size.size), size)
+            offset = np.arange(owner.size) - (np.cumsum(size) - size)[owner]
+            perm[(base + c * size)[owner] + offset] = (base + src_c * size)[owner] + offset
+    return body[perm].tobytes()
 
 
 def _reverse_lists(vals: np.ndarray, corners: int | None) -> np.ndarray:
@@ -264,10 +305,10 @@ def edit_ply(src: Path, edit: Edit, log: LossLog) -> bytes:
             out.append(_edit_struct(el, arr, edit, log).tobytes())
         elif el.name == "face" and edit.mirror:
             corners = next((p.name for p in el.props if p.name in _CORNERS and p.count), None)
-            if corners is None:
+            if corners is None or rows is None:
                 out.append(buf[pos:end])
             else:
-                out += [_reverse_row(el, buf[a:b], order, corners) for a, b in rows or []]
+                out.append(_reverse_varying(el, buf, pos, end, rows, corners))
         elif el.name == "vertex":
             raise XformtreeError(
                 "the PLY vertex element has lists of varying length: not supported", file=path
@@ -284,8 +325,11 @@ def _edit_ascii(
 ) -> bytes:
     """ASCII PLY: one row per line (blank lines kept as they are); ``base``: the header's
     line count, for line numbers in errors."""
-    lines, ends = split_lines(body)
-    live = [i for i, line in enumerate(lines) if line.strip()]
+    text = Text(body)
+    live = np.flatnonzero(text.head[:, 0] != 0)
+    blank = [i for i in text.indented().tolist() if not text.lines[i].strip()]
+    if blank:
+        live = np.setdiff1d(live, blank)
     at = 0
     for el in head.elements:
         idx = live[at : at + el.count]
@@ -293,16 +337,16 @@ def _edit_ascii(
             raise XformtreeError(f"the PLY file ends inside its {el.name} element", file=path)
         at += el.count
         if el.name == "vertex":
-            _ascii_vertex(el, lines, idx, edit, log, path, base)
+            _ascii_vertex(el, text, idx, edit, log, path, base)
         elif el.name == "face" and edit.mirror:
-            _ascii_faces(el, lines, idx)
-    return b"".join(line + end for line, end in zip(lines, ends, strict=True))
+            _ascii_faces(el, text, idx)
+    return text.join()
 
 
 def _ascii_vertex(
     el: PlyElement,
-    lines: list[bytes],
-    idx: list[int],
+    text: Text,
+    idx: NDArray[np.int64],
     edit: Edit,
     log: LossLog,
     path: str,
@@ -311,53 +355,60 @@ def _ascii_vertex(
     if el.has_lists:
         raise XformtreeError("the PLY vertex element has lists: not supported", file=path)
     names = [p.name for p in el.props]
-    rows = [lines[i].split() for i in idx]
-    numbers = [i + 1 + base for i in idx]
-    cols = {n: names.index(n) for n in ("x", "y", "z", "nx", "ny", "nz") if n in names}
     _check_positions(el, log)
-    groups = [("xyz", edit.points)]
-    if all(n in cols for n in ("nx", "ny", "nz")):
+    groups = [(("x", "y", "z"), edit.points)]
+    if all(n in names for n in ("nx", "ny", "nz")):
         groups.append((("nx", "ny", "nz"), edit.normals))
     for group, fn in groups:
-        got = np.concatenate([floats(rows, cols[n], 1, path, numbers) for n in group], axis=1)
-        new = fn(got)
+        cols = [names.index(n) for n in group]
+        block = Block(text, idx, cols, path)
+        block.idx = idx + base  # line numbers in the whole file
+        new = fn(block.numbers(cols))
+        block.idx = idx
         if not np.isfinite(new).all():
             raise XformtreeError("the transformed positions are not finite", file=path)
-        for j, n in enumerate(group):
-            prop = el.props[cols[n]]
-            if prop.dtype[0] != "f":
-                text = [b"%d" % v for v in np.rint(new[:, j]).astype(np.int64).tolist()]
-            else:
-                text = format_rows(new[:, j : j + 1], single=prop.dtype == "f4")
-            c = cols[n]
-            for r, t in zip(rows, text, strict=True):
-                r[c] = t
-    for i, r in zip(idx, rows, strict=True):
-        lines[i] = b" ".join(r)
+        for j, c in enumerate(cols):
+            kind = el.props[c].dtype
+            fmt = "%.9g" if kind == "f4" else "%r" if kind == "f8" else "%d"
+            column = np.rint(new[:, j : j + 1]) if fmt == "%d" else new[:, j : j + 1]
+            block.put([c], words(column, fmt))
+        block.store()
 
 
-def _ascii_faces(el: PlyElement, lines: list[bytes], idx: list[int]) -> None:
-    corners = next((p.name for p in el.props if p.name in _CORNERS and p.count), None)
+def _ascii_faces(el: PlyElement, text: Text, idx: NDArray[np.int64]) -> None:
+    corners = next((p for p in el.props if p.name in _CORNERS and p.count), None)
     if corners is None:
         return
-    for i in idx:
-        t = lines[i].split()
-        parts: list[list[bytes]] = []
-        pos, k = 0, None
-        for p in el.props:
-            if p.count is None:
-                parts.append(t[pos : pos + 1])
-                pos += 1
-                continue
-            n = int(t[pos])
-            parts.append([t[pos], *t[pos + 1 : pos + 1 + n]])
-            if p.name == corners:
-                k = n
-            pos += 1 + n
-        out: list[bytes] = []
-        for p, part in zip(el.props, parts, strict=True):
-            if p.count is not None and k and (len(part) - 1) % k == 0 and len(part) > 1:
-                vals = np.array(part[1:], dtype=object).reshape(1, -1)
-                part = [part[0], *_reverse_lists(vals, k)[0].tolist()]
-            out += part
-        lines[i] = b" ".join(out + t[pos:])
+    if el.props[0] is corners and len([p for p in el.props if p.count]) == 1:
+        reverse_faces(text, idx, 1, counted=True)  # the usual layout: one list, first
+        return
+    for i in idx.tolist():
+        text.lines[i] = _walk_reverse(el, text.lines[i], corners.name)
+
+
+def _walk_reverse(el: PlyElement, line: bytes, corners: str) -> bytes:
+    """One ascii face row with its corner lists reversed, walked property by property."""
+    t = line.split()
+    parts: list[list[bytes]] = []
+    pos, k = 0, None
+    for p in el.props:
+        if p.count is None:
+            parts.append(t[pos : pos + 1])
+            pos += 1
+            continue
+        n = int(t[pos])
+        parts.append([t[pos], *t[pos + 1 : pos + 1 + n]])
+        if p.name == corners:
+            k = n
+        pos += 1 + n
+    out: list[bytes] = []
+    for p, part in zip(el.props, parts, strict=True):
+        if p.count is not None and k and (len(part) - 1) % k == 0 and len(part) > 1:
+            vals = np.array(part[1:], dtype=object).reshape(1, -1)
+            part = [part[0], *_reverse_lists(vals, k)[0].tolist()]
+        out += part
+    return _indent(line) + b" ".join(out + t[pos:])
+
+
+def _indent(line: bytes) -> bytes:
+    return line[: len(line) - len(line.lstrip())]

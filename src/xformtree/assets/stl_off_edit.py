@@ -18,10 +18,11 @@ import re
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..errors import XformtreeError
 from .losses import LossLog
-from .mesh_text import Edit, floats, format_rows, split_lines
+from .mesh_text import Edit, Text, reverse_faces, rewrite
 
 __all__ = ["STL_DTYPE", "edit_off", "edit_stl", "off_layout", "stl_is_binary"]
 
@@ -70,32 +71,30 @@ def _edit_ascii_stl(src: Path, data: bytes, edit: Edit, log: LossLog) -> bytes:
     path = str(src)
     if not data.lstrip().startswith(b"solid"):
         raise XformtreeError("not an STL file (neither binary nor 'solid …')", file=path)
-    lines, ends = split_lines(data)
-    heads = [line.lstrip()[:6].lower() for line in lines]
-    v_idx = [i for i, h in enumerate(heads) if h.startswith(b"vertex")]
-    n_idx = [i for i, h in enumerate(heads) if h.startswith(b"facet")]
+    text = Text(data)
+    heads = np.array(list(map(bytes.lstrip, text.lines.tolist())), dtype="S6")
+    heads = np.char.lower(heads)
+    v_idx = np.flatnonzero(heads == b"vertex")
+    n_idx = np.flatnonzero(heads.astype("S5") == b"facet")
     if len(v_idx) != 3 * len(n_idx):
         raise XformtreeError(
             f"{len(n_idx)} facets but {len(v_idx)} vertices: expected 3 per facet", file=path
         )
-    rows = [lines[i].split() for i in v_idx]
-    v = edit.points(floats(rows, 1, 3, path, [i + 1 for i in v_idx]))
-    _finite(v, src)
-    for i, text in zip(v_idx, format_rows(v, single=True), strict=True):
-        lines[i] = _indent(lines[i]) + b"vertex " + text
-    nrows = [lines[i].split() for i in n_idx]
-    nrm = edit.normals(floats(nrows, 2, 3, path, [i + 1 for i in n_idx]))
-    for i, r, text in zip(n_idx, nrows, format_rows(nrm, single=True), strict=True):
-        lines[i] = _indent(lines[i]) + r[0] + b" " + r[1] + b" " + text
+
+    def points(p: np.ndarray) -> np.ndarray:
+        out = edit.points(p)
+        _finite(out, src)
+        return out
+
+    rewrite(text, v_idx, (1, 2, 3), points, path, "%.9g")
+    rewrite(text, n_idx, (2, 3, 4), edit.normals, path, "%.9g")
     if edit.mirror:
-        tri = np.asarray(v_idx).reshape(-1, 3)
-        second = [lines[i] for i in tri[:, 1]]
-        for a, b in zip(tri[:, 1].tolist(), tri[:, 2].tolist(), strict=True):
-            lines[a] = lines[b]
-        for b, text in zip(tri[:, 2].tolist(), second, strict=True):
-            lines[b] = text
+        tri = v_idx.reshape(-1, 3)
+        second = text.lines[tri[:, 1]].copy()
+        text.lines[tri[:, 1]] = text.lines[tri[:, 2]]
+        text.lines[tri[:, 2]] = second
     log.counts = {"vertices": len(v_idx), "faces": len(n_idx), "meshes": 1}
-    return b"".join(line + end for line, end in zip(lines, ends, strict=True))
+    return text.join()
 
 
 # ----------------------------------------------------------------------------------- OFF
@@ -105,34 +104,42 @@ _OFF = re.compile(rb"^(ST)?(C)?(N)?(4)?(n)?OFF$")
 
 def off_layout(
     data: bytes, path: str
-) -> tuple[list[bytes], list[bytes], dict[str, object], list[int], list[int]]:
-    """An OFF file's lines and ends, its header flags (``st``, ``color``, ``normals``,
-    ``counts``), and the line numbers (0-based) of its vertex and face rows."""
-    lines, ends = split_lines(data)
-    live = [i for i, line in enumerate(lines) if line.strip() and not line.lstrip()[:1] == b"#"]
-    if not live:
+) -> tuple[Text, dict[str, object], NDArray[np.int64], NDArray[np.int64]]:
+    """An OFF file's lines, its header flags (``st``, ``color``, ``normals``, ``counts``),
+    and the line numbers (0-based) of its vertex and face rows (comments and blank lines
+    skipped)."""
+    text = Text(data)
+    h0 = text.head[:, 0]
+    live = np.flatnonzero((h0 != 0) & (h0 != ord("#")) & (h0 != 32) & (h0 != 9) & (h0 != 13))
+    odd = [
+        i
+        for i in text.indented().tolist()
+        if text.lines[i].strip() and not text.lines[i].lstrip().startswith(b"#")
+    ]
+    if odd:
+        live = np.union1d(live, odd).astype(np.int64)
+    if not live.size:
         raise XformtreeError("empty OFF file", file=path)
-    tokens = lines[live[0]].split(b"#")[0].split()
+    tokens = text.lines[live[0]].split(b"#")[0].split()
     match = _OFF.match(tokens[0])
     if match is None:
         raise XformtreeError(f"not an OFF file (header {tokens[0]!r})", file=path, line=live[0] + 1)
     if match.group(4) or match.group(5):
         raise XformtreeError("4D and nOFF files are not supported", file=path, line=live[0] + 1)
     rest, at = tokens[1:], 1
-    if not rest:
-        rest, at = lines[live[1]].split(b"#")[0].split() if len(live) > 1 else [], 2
+    if not rest and live.size > 1:
+        rest, at = text.lines[live[1]].split(b"#")[0].split(), 2
     try:
         nv, nf = int(rest[0]), int(rest[1])
     except (IndexError, ValueError):
+        where = int(live[min(at, live.size - 1)]) + 1
         raise XformtreeError(
-            "expected the vertex, face and edge counts",
-            file=path,
-            line=live[min(at, len(live) - 1)] + 1,
+            "expected the vertex, face and edge counts", file=path, line=where
         ) from None
     rows = live[at:]
-    if len(rows) < nv + nf:
+    if rows.size < nv + nf:
         raise XformtreeError(
-            f"the header says {nv} vertices and {nf} faces, the file has {len(rows)} rows",
+            f"the header says {nv} vertices and {nf} faces, the file has {rows.size} rows",
             file=path,
         )
     flags = {
@@ -141,37 +148,26 @@ def off_layout(
         "normals": bool(match.group(3)),
         "counts": (nv, nf),
     }
-    return lines, ends, flags, rows[:nv], rows[nv : nv + nf]
+    return text, flags, rows[:nv], rows[nv : nv + nf]
 
 
 def edit_off(src: Path, edit: Edit, log: LossLog) -> bytes:
     """The edited OFF's bytes (see the module docstring). Counts go to ``log``."""
     path = str(src)
-    lines, ends, flags, v_idx, f_idx = off_layout(src.read_bytes(), path)
-    rows = [lines[i].split() for i in v_idx]
-    numbers = [i + 1 for i in v_idx]
-    v = edit.points(floats(rows, 0, 3, path, numbers))
-    _finite(v, src)
-    texts = format_rows(v)
+    text, flags, v_idx, f_idx = off_layout(src.read_bytes(), path)
+
+    def points(p: np.ndarray) -> np.ndarray:
+        out = edit.points(p)
+        _finite(out, src)
+        return out
+
+    rewrite(text, v_idx, (0, 1, 2), points, path)
     if flags["normals"]:
-        n = edit.normals(floats(rows, 3, 3, path, numbers))
-        texts = [a + b" " + b for a, b in zip(texts, format_rows(n), strict=True)]
-    skip = 6 if flags["normals"] else 3
-    for i, r, text in zip(v_idx, rows, texts, strict=True):
-        tail = r[skip:]
-        lines[i] = _indent(lines[i]) + text + (b" " + b" ".join(tail) if tail else b"")
+        rewrite(text, v_idx, (3, 4, 5), edit.normals, path)
     if edit.mirror:
-        for i in f_idx:
-            t = lines[i].split()
-            try:
-                k = int(t[0])
-            except ValueError:
-                raise XformtreeError(
-                    "expected a face row: a vertex count, then the indices", file=path, line=i + 1
-                ) from None
-            corners = t[1 : 1 + k]
-            lines[i] = _indent(lines[i]) + b" ".join(
-                [t[0], *corners[:1], *corners[:0:-1], *t[1 + k :]]
-            )
+        try:
+            reverse_faces(text, f_idx, 1, counted=True)
+        except XformtreeError as e:
+            raise XformtreeError(e.message, file=path, line=e.line) from None
     log.counts = {"vertices": len(v_idx), "faces": len(f_idx), "meshes": 1}
-    return b"".join(line + end for line, end in zip(lines, ends, strict=True))
+    return text.join()
