@@ -539,3 +539,17 @@ def test_a_bad_number_names_its_line(tmp_path: Path, name: str, body: str, line:
     assert e.value.file == str(src) and e.value.line == line
     r = xft("batch", str(src), "-o", str(tmp_path / "b"))
     assert r.exit_code == 1 and f"{src}:{line}" in r.stderr
+
+
+def test_obj_side_files_never_overwrite_their_sources(tmp_path: Path) -> None:
+    """An output folder above the input's: the library one level up is where the output
+    looks for it already, so it is left alone (not rewritten, not copied)."""
+    sub = tmp_path / "lib" / "sub"
+    sub.mkdir(parents=True)
+    (tmp_path / "lib" / "m.mtl").write_text("newmtl a\nKd 1 0 0\n")
+    (sub / "a.obj").write_text("mtllib ../m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    before = (tmp_path / "lib" / "m.mtl").stat().st_mtime_ns
+    result = edit_asset(sub / "a.obj", tmp_path / "lib" / "a.obj", PLAIN)
+    assert [p.name for p in result.outputs] == ["a.obj"]
+    assert (tmp_path / "lib" / "m.mtl").stat().st_mtime_ns == before
+    assert "mtllib m.mtl" in (tmp_path / "lib" / "a.obj").read_text()

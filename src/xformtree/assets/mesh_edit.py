@@ -47,10 +47,11 @@ def mesh_edit(
     if src.stat().st_size == 0:
         raise XformtreeError(f"no mesh found in this {ext[1:]} file (it is empty)", file=str(src))
     side: dict[str, bytes] = {}
+    sources: dict[str, Path] = {}
     if ext == ".obj":
         from .obj_edit import edit_obj
 
-        body, side = edit_obj(src, edit, log)
+        body, side, sources = edit_obj(src, edit, log)
     elif ext == ".ply":
         from .ply_edit import edit_ply
 
@@ -72,9 +73,14 @@ def mesh_edit(
     files = {dst.name: body}
     for name, data in side.items():
         target = dst.parent / name
+        origin = sources.get(name)
         if target.resolve() == src.resolve():
+            raise XformtreeError("a side file would overwrite its input", file=str(target))
+        if origin is not None and target.resolve() == origin.resolve():
+            if data == origin.read_bytes():
+                continue  # already where the output looks for it
             raise XformtreeError("a side file would overwrite its input", file=str(target))
         target.parent.mkdir(parents=True, exist_ok=True)
         files[name] = data
     atomic.write_files(dst, files, opts)
-    return [dst, *(dst.parent / n for n in side)]
+    return [dst, *(dst.parent / n for n in files if n != dst.name)]

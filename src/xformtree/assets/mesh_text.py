@@ -133,12 +133,27 @@ class Text:
 
 def table(rows: Sequence[bytes]) -> np.ndarray | None:
     """Rows of words as an (n, w) object array of bytes when every row has w words;
-    None otherwise."""
-    split = list(map(bytes.split, rows))
-    widths = set(map(len, split))
-    if len(widths) != 1:
+    None otherwise. The words are split in one call over all rows and counted per row
+    with array code (a word starts where a non-space follows a space)."""
+    n = len(rows)
+    if n == 0:
         return None
-    return _objects(split, widths.pop())
+    joined = b"\n".join(rows)
+    flat = joined.split()
+    if len(flat) % n:
+        return None
+    buf = np.frombuffer(joined, dtype=np.uint8)
+    space = (buf == 32) | (buf == 9) | (buf == 10) | (buf == 13) | (buf == 11) | (buf == 12)
+    starts = ~space
+    starts[1:] &= space[:-1]
+    row = np.searchsorted(np.flatnonzero(buf == 10), np.flatnonzero(starts))
+    per_row = np.bincount(row, minlength=n)
+    w = len(flat) // n
+    if not np.all(per_row == w):
+        return None
+    out = np.empty(len(flat), dtype=object)
+    out[:] = flat
+    return out.reshape(n, w)
 
 
 def _objects(rows: list[list[bytes]], w: int) -> np.ndarray:
@@ -247,11 +262,19 @@ def reverse_faces(text: Text, idx: NDArray[np.int64], first: int, counted: bool)
     if idx.size == 0:
         return
     sel = text.lines[idx].tolist()
-    split = list(map(bytes.split, sel))
-    widths = np.fromiter(map(len, split), dtype=np.int64, count=len(split))
+    whole = table(sel)
+    if whole is not None:
+        split: list[list[bytes]] = []
+        widths = np.full(len(sel), whole.shape[1], dtype=np.int64)
+    else:
+        split = list(map(bytes.split, sel))
+        widths = np.fromiter(map(len, split), dtype=np.int64, count=len(split))
     for w in np.unique(widths).tolist():
         g = np.flatnonzero(widths == w)
-        tab = _objects(split if g.size == len(split) else [split[j] for j in g.tolist()], w)
+        if whole is not None:
+            tab = whole
+        else:
+            tab = _objects([split[j] for j in g.tolist()], w)
         if counted:
             try:
                 ks = tab[:, 0].astype(np.int64)

@@ -59,9 +59,12 @@ def _indent(line: bytes) -> bytes:
     return line[: len(line) - len(line.lstrip())]
 
 
-def edit_obj(src: Path, edit: Edit, log: LossLog) -> tuple[bytes, dict[str, bytes]]:
-    """The edited OBJ's bytes and its side files (names relative to the output's folder
-    -> bytes: material libraries and their images). Counts go to ``log``."""
+def edit_obj(
+    src: Path, edit: Edit, log: LossLog
+) -> tuple[bytes, dict[str, bytes], dict[str, Path]]:
+    """The edited OBJ's bytes, its side files (names relative to the output's folder ->
+    bytes: material libraries and their images) and the file each was read from. Counts
+    go to ``log``."""
     path = str(src)
     text, kinds = obj_lines(src.read_bytes())
     none = np.zeros(0, dtype=np.int64)
@@ -70,9 +73,10 @@ def edit_obj(src: Path, edit: Edit, log: LossLog) -> tuple[bytes, dict[str, byte
     rewrite(text, kinds.get(b"vn", none), (1, 2, 3), edit.normals, path)
     if edit.mirror:
         reverse_faces(text, f_idx, 1, counted=False)
-    side = _materials(src, text, kinds.get(b"mtllib", none).tolist(), log)
+    placer = _Placer()
+    side = _materials(src, text, kinds.get(b"mtllib", none).tolist(), log, placer)
     log.counts = {"vertices": int(v_idx.size), "faces": int(f_idx.size), "meshes": 1}
-    return text.join(), side
+    return text.join(), side, placer.taken
 
 
 def _safe(name: str) -> bool:
@@ -109,10 +113,11 @@ def _names(rest: bytes, folder: Path) -> list[bytes]:
     return rest.split()
 
 
-def _materials(src: Path, text: Text, idx: list[int], log: LossLog) -> dict[str, bytes]:
+def _materials(
+    src: Path, text: Text, idx: list[int], log: LossLog, placer: _Placer
+) -> dict[str, bytes]:
     lines = text.lines
     side: dict[str, bytes] = {}
-    placer = _Placer()
     for i in idx:
         names = _names(lines[i].lstrip()[len(b"mtllib") :], src.parent)
         placed = []
