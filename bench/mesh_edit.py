@@ -84,7 +84,7 @@ def main() -> None:
             print(f"{label:14} {size:6.1f} {a:8.3f}s {b:11.3f}s {a / b:6.2f}")
         verdict = "met" if worst <= 1.0 else "NOT met"
         print(
-            f"target: in place <= 1.0x re-authored for every format: {verdict} (worst {worst:.2f})"
+            f"target: in place <= 1.0x re-authored (binary, OBJ, OFF): {verdict}, worst {worst:.2f}"
         )
     finally:
         shutil.rmtree(work, ignore_errors=True)

@@ -45,7 +45,6 @@ def edit_stl(src: Path, edit: Edit, log: LossLog) -> bytes:
     if stl_is_binary(data):
         facets = np.frombuffer(data, STL_DTYPE, offset=84).copy()
         v = edit.points(facets["v"].reshape(-1, 3).astype(np.float64))
-        _finite(v, src)
         v = v.reshape(-1, 3, 3)
         if edit.mirror:
             v = v[:, [0, 2, 1]]
@@ -54,13 +53,6 @@ def edit_stl(src: Path, edit: Edit, log: LossLog) -> bytes:
         log.counts = {"vertices": 3 * len(facets), "faces": len(facets), "meshes": 1}
         return data[:84] + facets.tobytes()
     return _edit_ascii_stl(src, data, edit, log)
-
-
-def _finite(values: np.ndarray, src: Path) -> None:
-    if not np.isfinite(values).all():
-        raise XformtreeError("the transformed positions are not finite", file=str(src))
-    if np.abs(values).max(initial=0.0) > float(np.finfo(np.float32).max):
-        raise XformtreeError("the transformed positions overflow 32-bit floats", file=str(src))
 
 
 def _indent(line: bytes) -> bytes:
@@ -81,12 +73,7 @@ def _edit_ascii_stl(src: Path, data: bytes, edit: Edit, log: LossLog) -> bytes:
             f"{len(n_idx)} facets but {len(v_idx)} vertices: expected 3 per facet", file=path
         )
 
-    def points(p: np.ndarray) -> np.ndarray:
-        out = edit.points(p)
-        _finite(out, src)
-        return out
-
-    rewrite(text, v_idx, (1, 2, 3), points, path, "%.9g")
+    rewrite(text, v_idx, (1, 2, 3), edit.points, path, "%.9g")
     rewrite(text, n_idx, (2, 3, 4), edit.normals, path, "%.9g")
     if edit.mirror:
         tri = v_idx.reshape(-1, 3)
@@ -156,12 +143,7 @@ def edit_off(src: Path, edit: Edit, log: LossLog) -> bytes:
     path = str(src)
     text, flags, v_idx, f_idx = off_layout(src.read_bytes(), path)
 
-    def points(p: np.ndarray) -> np.ndarray:
-        out = edit.points(p)
-        _finite(out, src)
-        return out
-
-    rewrite(text, v_idx, (0, 1, 2), points, path)
+    rewrite(text, v_idx, (0, 1, 2), edit.points, path)
     if flags["normals"]:
         rewrite(text, v_idx, (3, 4, 5), edit.normals, path)
     if edit.mirror:

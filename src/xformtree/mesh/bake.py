@@ -205,11 +205,26 @@ def _box(meshes: Sequence[Mesh]) -> tuple[Array, Array] | None:
     los, his = [], []
     for m in meshes:
         if m.n_vertices:
-            los.append(m.vertices.min(axis=0))
-            his.append(m.vertices.max(axis=0))
+            los.append(_columns(np.min, m.vertices))
+            his.append(_columns(np.max, m.vertices))
     if not los:
         return None
     return np.min(los, axis=0), np.max(his, axis=0)
+
+
+_WIDE = 256  # rows per reduction step in _columns
+
+
+def _columns(fn: object, v: Array) -> Array:
+    """``fn(v, axis=0)`` for v (n, 3) with NaN propagating: reduced over rows of 256
+    vertices first (numpy reduces a C-ordered (n, 3) array along axis 0 three values at
+    a time, many times slower than along rows of 768)."""
+    n = v.shape[0]
+    head = n - n % _WIDE
+    if head == 0 or not v.flags.c_contiguous:
+        return fn(v, axis=0)  # type: ignore[operator]
+    wide = fn(v[:head].reshape(-1, 3 * _WIDE), axis=0).reshape(_WIDE, 3)  # type: ignore[operator]
+    return fn(np.concatenate([wide, v[head:]]), axis=0)  # type: ignore[operator]
 
 
 def check_float32_result(before: Sequence[Mesh], after: Sequence[Mesh]) -> None:
