@@ -339,7 +339,7 @@ PAIRS = [
     (i, t)
     for i in INPUTS
     for t in TARGETS
-    if Path(i).suffix[1:] != t and not (i.endswith(".usdz") and t == "usd")
+    if Path(i).suffix[1:] != t
 ]
 
 
