@@ -335,12 +335,7 @@ def reported(warnings: list[str]) -> set[str]:
     return codes
 
 
-PAIRS = [
-    (i, t)
-    for i in INPUTS
-    for t in TARGETS
-    if Path(i).suffix[1:] != t
-]
+PAIRS = [(i, t) for i in INPUTS for t in TARGETS if Path(i).suffix[1:] != t]
 
 
 @pytest.mark.parametrize(("name", "target"), PAIRS)

@@ -29,7 +29,6 @@ __all__ = [
     "Edit",
     "Text",
     "floats",
-    "format_rows",
     "join_rows",
     "keep_indent",
     "reversed_columns",
@@ -334,16 +333,3 @@ def floats(
                 line=line,
             ) from None
     raise XformtreeError("unreadable numbers", file=path)  # not reached
-
-
-def format_rows(values: Array, single: bool = False) -> list[bytes]:
-    """One text row of space-separated numbers per row of ``values`` (n, k): the shortest
-    text that reads back as the same float64, or with ``single`` as the same float32."""
-    n, k = values.shape
-    if n == 0:
-        return []
-    if single:
-        text = ("%.9g " * (k - 1) + "%.9g\n") * n % tuple(values.ravel().tolist())
-    else:
-        text = ("%r " * (k - 1) + "%r\n") * n % tuple(values.ravel().tolist())
-    return text.encode("ascii").split(b"\n")[:n]

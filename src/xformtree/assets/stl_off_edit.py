@@ -55,10 +55,6 @@ def edit_stl(src: Path, edit: Edit, log: LossLog) -> bytes:
     return _edit_ascii_stl(src, data, edit, log)
 
 
-def _indent(line: bytes) -> bytes:
-    return line[: len(line) - len(line.lstrip())]
-
-
 def _edit_ascii_stl(src: Path, data: bytes, edit: Edit, log: LossLog) -> bytes:
     path = str(src)
     if not data.lstrip().startswith(b"solid"):
