@@ -4,7 +4,8 @@ numbers parsed and written a block at a time, and line bookkeeping for text form
 Conventions: column vectors, ``p' = A·p + t`` for points and ``n' = A⁻ᵀ·n`` renormalized
 for normals (:mod:`xformtree.mesh.bake`); a mirror (``det(A) < 0``) reverses every face's
 winding keeping its first corner. Numbers are written as the shortest text that reads back
-as the same float64 (``repr``), or as the same float32 for 32-bit properties.
+as the same float64 (``repr``), or with 9 significant digits (which read back as the same
+float32) for 32-bit properties.
 """
 
 from __future__ import annotations
@@ -165,7 +166,7 @@ def _objects(rows: list[list[bytes]], w: int) -> np.ndarray:
 
 def words(values: Array, fmt: str = "%r") -> np.ndarray:
     """Numbers (n, k) as an (n, k) object array of texts: ``%r`` (the shortest text that
-    reads back as the same float64), ``%.9g`` (the same float32) or ``%d``."""
+    reads back as the same float64), ``%.9g`` (reads back as the same float32) or ``%d``."""
     n, k = values.shape
     flat = ((fmt + "\n") * (n * k) % tuple(values.ravel().tolist())).encode("ascii")
     out = np.empty(n * k, dtype=object)
