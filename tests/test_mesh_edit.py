@@ -9,6 +9,7 @@ positions are ``M @ [p, 1]`` and normals ``A⁻ᵀ n`` normalized, computed here
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import struct
 import zlib
@@ -149,12 +150,12 @@ def test_obj_keeps_everything_but_geometry(tmp_path: Path, m: np.ndarray) -> Non
     # the material library and both images resolve from the output, inside its folder
     mtl = (dst.parent / "scene.mtl").read_text()
     assert "map_Kd textures/wood.png" in mtl
-    assert "map_Ks -bm 0.5 metal.png" in mtl  # moved inside the output folder
+    (moved,) = re.findall(r"map_Ks -bm 0\.5 (metal\.[0-9a-f]{16}\.png)\n", mtl)
     assert (dst.parent / "textures/wood.png").read_bytes() == WOOD
-    assert (dst.parent / "metal.png").read_bytes() == METAL
+    assert (dst.parent / moved).read_bytes() == METAL  # moved inside the output folder
     assert not (tmp_path / "shared images" / "scene.mtl").exists()
     assert sorted(p.name for p in result.outputs) == sorted(
-        ["scene.obj", "scene.mtl", "wood.png", "metal.png"]
+        ["scene.obj", "scene.mtl", "wood.png", moved]
     )
 
 
@@ -542,14 +543,35 @@ def test_a_bad_number_names_its_line(tmp_path: Path, name: str, body: str, line:
 
 
 def test_obj_side_files_never_overwrite_their_sources(tmp_path: Path) -> None:
-    """An output folder above the input's: the library one level up is where the output
-    looks for it already, so it is left alone (not rewritten, not copied)."""
+    """An output folder above the input's: the library one level up is left as it is,
+    and the output names a copy of it."""
     sub = tmp_path / "lib" / "sub"
     sub.mkdir(parents=True)
-    (tmp_path / "lib" / "m.mtl").write_text("newmtl a\nKd 1 0 0\n")
+    lib = tmp_path / "lib" / "m.mtl"
+    lib.write_text("newmtl a\nKd 1 0 0\n")
     (sub / "a.obj").write_text("mtllib ../m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
-    before = (tmp_path / "lib" / "m.mtl").stat().st_mtime_ns
+    before = lib.stat().st_mtime_ns
     result = edit_asset(sub / "a.obj", tmp_path / "lib" / "a.obj", PLAIN)
-    assert [p.name for p in result.outputs] == ["a.obj"]
-    assert (tmp_path / "lib" / "m.mtl").stat().st_mtime_ns == before
-    assert "mtllib m.mtl" in (tmp_path / "lib" / "a.obj").read_text()
+    assert lib.stat().st_mtime_ns == before
+    (name,) = re.findall(r"mtllib (m\.[0-9a-f]{16}\.mtl)", (tmp_path / "lib" / "a.obj").read_text())
+    assert (tmp_path / "lib" / name).read_bytes() == lib.read_bytes()
+    assert [p.name for p in result.outputs] == ["a.obj", name]
+
+
+def test_moved_images_of_two_objs_do_not_collide(tmp_path: Path) -> None:
+    """Two OBJs in one folder name different images ../a/x.png and ../b/x.png: each
+    output's library names its own image."""
+    for sub, rgb in (("a", (255, 0, 0)), ("b", (0, 0, 255))):
+        (tmp_path / sub).mkdir()
+        (tmp_path / sub / "x.png").write_bytes(png(rgb))
+    src = tmp_path / "in"
+    src.mkdir()
+    for sub in ("a", "b"):
+        (src / f"{sub}.mtl").write_text(f"newmtl m\nmap_Kd ../{sub}/x.png\n")
+        (src / f"{sub}.obj").write_text(f"mtllib {sub}.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    out = tmp_path / "out"
+    r = xft("batch", str(src), "-o", str(out))
+    assert r.exit_code == 0, r.stderr
+    for sub, rgb in (("a", (255, 0, 0)), ("b", (0, 0, 255))):
+        name = (out / f"{sub}.mtl").read_text().split()[-1]
+        assert (out / name).read_bytes() == png(rgb), sub

@@ -7,8 +7,9 @@ corner order of every ``f`` face (``f a b c d`` -> ``f a d c b``, each corner ke
 ``s`` smoothing, ``usemtl`` assignments, lines, free-form statements, line ends.
 
 Material libraries (``mtllib``) and the images they name are copied beside the output
-under the same relative names; a name that would leave the output's folder (``..``, an
-absolute path) is copied into it under its base name and the referring line rewritten.
+under the same relative names; a file whose name would leave the output's folder (``..``,
+an absolute path) is copied into it as ``<stem>.<hash><suffix>`` and the referring line
+rewritten.
 A library or image that cannot be found is a named loss (the output still names it).
 """
 
@@ -20,6 +21,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from ..io import atomic
 from .losses import LossLog
 from .mesh_text import Edit, Text, reverse_faces, rewrite, split_lines
 
@@ -87,7 +89,9 @@ def _safe(name: str) -> bool:
 
 class _Placer:
     """Where side files go in the output folder: their own relative name when it stays
-    inside, else their base name (made unique)."""
+    inside, else ``<base stem>.<hash><suffix>`` in the output folder, the hash of the
+    source's path and bytes (so files of two inputs that share an output folder never
+    take each other's place, and one file named by several inputs is copied once)."""
 
     def __init__(self) -> None:
         self.taken: dict[str, Path] = {}
@@ -95,11 +99,12 @@ class _Placer:
     def place(self, name: str, source: Path, folder: Path = Path()) -> str:
         """The output name of ``source`` (named ``name`` relative to ``folder``)."""
         name = name.replace("\\", "/")
-        out = name if _safe(name) else Path(name).name
-        base, n = Path(out), 1
-        while self.taken.get((folder / out).as_posix(), source.resolve()) != source.resolve():
-            n += 1
-            out = base.with_name(f"{base.stem}_{n}{base.suffix}").as_posix()
+        if _safe(name):
+            out = name
+        else:
+            base = Path(name)
+            key = os.fsencode(str(source.resolve())) + b"\0" + source.read_bytes()
+            out = atomic.content_name(base.stem, key, base.suffix)
         self.taken[(folder / out).as_posix()] = source.resolve()
         return out
 
