@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import trimesh
 from click.testing import CliRunner
 
+from gltf_hand import world_vertices
 from hand import rx, sc
 from xformtree_cli import main as cli_main
 
@@ -34,17 +34,6 @@ def xft(*args: str):
     result = CliRunner().invoke(cli_main.main, list(args), catch_exceptions=False)
     assert "Traceback" not in result.stderr, result.stderr
     return result
-
-
-def world_vertices(path: Path) -> np.ndarray:
-    scene = trimesh.load(path, force="scene", process=False)
-    return np.concatenate(
-        [
-            trimesh.transform_points(scene.geometry[g].vertices, scene.graph[n][0])
-            for n in scene.graph.nodes_geometry
-            for g in [scene.graph[n][1]]
-        ]
-    )
 
 
 def report(tmp_path: Path, *args: str) -> tuple[object, dict]:
@@ -156,7 +145,7 @@ def test_flags_reach_the_edit(tmp_path: Path, flag: str) -> None:
     pins = DATA / "meshes/real/mikedh/trimesh/models/pins.glb"
     r = xft("batch", str(pins), "-o", str(tmp_path / "o"), "--mode", "bake", flag)
     assert r.exit_code == 0, r.stderr
-    from test_assets_gltf_bake import load
+    from gltf_hand import load
 
     doc, _ = load(tmp_path / "o" / "pins.glb")
     has_children = any("children" in n for n in doc["nodes"])
