@@ -28,13 +28,17 @@ from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..errors import XformtreeError
 from .model import Finding
 
 if TYPE_CHECKING:
     from ..transform.ops import Op
-    from .model import Scene
+    from .model import Frame, Scene
+    from .op_table import OpGroup, OpTable
+
+Array = NDArray[np.float64]
 
 __all__ = ["GIMBAL_DEG", "ORTHONORMAL_TOL", "check_scene", "check_loaded"]
 
@@ -100,39 +104,74 @@ def check_scene(path: str | os.PathLike[str], time: float | None = None) -> list
 
 
 def check_loaded(scene: Scene, time: float | None = None) -> list[Finding]:
-    """Validate a loaded scene (see the module docstring); findings sorted by location."""
+    """Validate a loaded scene (see the module docstring); findings sorted by location.
+
+    The frames are screened with array code first (their local matrices, and the op
+    values a reader gathers in ``scene.op_table(time)``); only the frames that may have
+    a finding are checked op by op. Without a table every frame is."""
     found: list[Finding] = []
     for f in scene.findings:
         severity = "error" if f.code in ERROR_CODES else "warning"
         found.append(dataclasses.replace(f, severity=severity))
-    found += _missing_sources(scene)
-    for frame in scene.frames:
-        loc = _loc(frame.source) if frame.source else (scene.source, None, None)
-        for op in _walk(frame.ops_at(time)):
-            if not op.contributes:
-                continue  # an entry that adds nothing (a reset, a missing or unset value)
-            where = _loc(op.source) if op.source else loc
-            for severity, code, message in _check_op(op):
-                found.append(_finding(severity, code, message, frame.path, *where))
-        for severity, code, message in frame.warnings():
-            found.append(_finding(severity, code, message, frame.path, *loc))
-        if frame.track is not None and frame.track.scale is not None:
-            for severity, code, message in _check_scale(np.asarray(frame.track.scale), "keyed "):
-                found.append(_finding(severity, code, message, frame.path, *loc))
-    found += _check_matrices(scene, time)
+    table = scene.op_table(time)
+    found += _missing_sources(scene, table)
+    matrices, local = _check_matrices(scene, time)
+    if table is None:
+        for frame in scene.frames:
+            found += _check_frame(scene, frame, time)
+    else:
+        for i in _suspects(scene, table, local).tolist():
+            found += _check_frame(scene, scene.frame(i), time)
+    found += matrices
     return _dedupe(found)
 
 
-def _missing_sources(scene: Scene) -> list[Finding]:
-    """Mesh sources that do not exist and that no reader finding names (errors)."""
-    from .findings import missing_meshes
+def _check_frame(scene: Scene, frame: Frame, time: float | None) -> list[Finding]:
+    """Every op of one frame, its reader's warnings and its keyed scale."""
+    found: list[Finding] = []
+    loc = _loc(frame.source) if frame.source else (scene.source, None, None)
+    for op in _walk(frame.ops_at(time)):
+        if not op.contributes:
+            continue  # an entry that adds nothing (a reset, a missing or unset value)
+        where = _loc(op.source) if op.source else loc
+        for severity, code, message in _check_op(op):
+            found.append(_finding(severity, code, message, frame.path, *where))
+    for severity, code, message in frame.warnings():
+        found.append(_finding(severity, code, message, frame.path, *loc))
+    if frame.track is not None and frame.track.scale is not None:
+        for severity, code, message in _check_scale(np.asarray(frame.track.scale), "keyed "):
+            found.append(_finding(severity, code, message, frame.path, *loc))
+    return found
 
-    reported = {id(f) for f in scene.findings}
-    return [
-        _finding("error", f.code, f.message, f.frame, f.file, f.line, f.col)
-        for f in missing_meshes(scene)
-        if id(f) not in reported
-    ]
+
+def _missing_sources(scene: Scene, table: OpTable | None) -> list[Finding]:
+    """Mesh sources that do not exist and that no reader finding names (errors), as
+    :func:`~.findings.missing_meshes` finds them, looking only at the frames the table
+    says have a mesh."""
+    if table is not None and table.meshes_checked:
+        return []
+    if table is None or table.mesh_frames is None:
+        from .findings import missing_meshes
+
+        reported = {id(f) for f in scene.findings}
+        extra = [f for f in missing_meshes(scene) if id(f) not in reported]
+    else:
+        named = {f.frame for f in scene.findings if f.code == "missing-mesh"}
+        seen: set[int] = set()
+        extra = []
+        for i in table.mesh_frames.tolist():
+            frame = scene.frame(i)
+            m = frame.mesh
+            if m is None or id(m) in seen:
+                continue
+            seen.add(id(m))
+            if frame.path in named or m.exists():
+                continue
+            file, line, col = frame.source or (scene.source, None, None)
+            extra.append(
+                Finding("missing-mesh", f"mesh not found: {m.label}", frame.path, file, line, col)
+            )
+    return [_finding("error", f.code, f.message, f.frame, f.file, f.line, f.col) for f in extra]
 
 
 def _loc(source: tuple[str, int, int] | None) -> tuple[str | None, int | None, int | None]:
@@ -248,26 +287,26 @@ def _check_op(op: Op) -> list[tuple[str, str, str]]:
     return out
 
 
-def _check_matrices(scene: Scene, time: float | None) -> list[Finding]:
-    """Non-finite local or world matrices (overflow down the chain)."""
+def _check_matrices(scene: Scene, time: float | None) -> tuple[list[Finding], Array | None]:
+    """Non-finite local or world matrices (overflow down the chain), and the locals (None
+    when they cannot be computed)."""
     out: list[Finding] = []
     try:
         local = np.asarray(scene.local(time))
         world = np.asarray(scene.world(time))
     except XformtreeError as e:
-        return [_finding("error", "undefined", e.message, None, e.file, e.line, e.col)]
+        return [_finding("error", "undefined", e.message, None, e.file, e.line, e.col)], None
     with np.errstate(all="ignore"):
         bad_local = ~np.isfinite(local).all(axis=(-2, -1))
         bad_world = ~np.isfinite(world).all(axis=(-2, -1)) & ~bad_local
-    frames = scene.frames
     for i in np.flatnonzero(bad_local).tolist():
         out.append(
             _finding(
                 "error",
                 "non-finite",
                 "local matrix is not finite",
-                frames[i].path,
-                *_loc(frames[i].source),
+                scene.path(i),
+                *_loc(_frame_source(scene, i)),
             )
         )
     first_world = np.flatnonzero(bad_world)
@@ -279,11 +318,71 @@ def _check_matrices(scene: Scene, time: float | None) -> list[Finding]:
                 "error",
                 "non-finite",
                 f"world matrix is not finite (the product of the chain overflows){more}",
-                frames[i].path,
-                *_loc(frames[i].source),
+                scene.path(i),
+                *_loc(_frame_source(scene, i)),
             )
         )
-    return out
+    return out, local
+
+
+def _frame_source(scene: Scene, i: int) -> tuple[str, int, int] | None:
+    return scene.frame(i).source
+
+
+def _suspects(scene: Scene, table: OpTable, local: Array | None) -> NDArray[np.int64]:
+    """The frames that may have a finding of their own, found with array code: rows the
+    table marks opaque or warned, rows with an op value near a finding's threshold (a
+    superset: the op-by-op check decides), frames with a non-finite local and keyed
+    frames with a scale key <= 0."""
+    rows = np.zeros(table.n_rows, dtype=bool)
+    for mask in (table.opaque, table.warned):
+        if mask is not None:
+            rows |= mask
+    for g in table.groups:
+        rows[g.rows[_suspect_ops(g)]] = True
+    frames = table.frames_of(rows).copy()
+    if local is None:
+        frames[:] = True
+    elif len(local):
+        with np.errstate(all="ignore"):
+            frames |= ~np.isfinite(local.reshape(len(local), 16)).all(axis=1)
+    tracks = scene._tracks
+    if tracks.n:
+        scale = tracks.values["scale"]
+        owner = np.repeat(np.arange(tracks.n), tracks.counts)
+        bad = owner[~(scale > 0).all(axis=1)]
+        frames[scene._keyed[bad]] = True
+    return np.flatnonzero(frames)
+
+
+def _suspect_ops(g: OpGroup) -> NDArray[np.bool_]:
+    """The ops of a group that may have a finding (a superset of what ``_check_op`` finds:
+    thresholds with a margin; non-finite values always)."""
+    v = g.values
+    with np.errstate(all="ignore"):
+        finite = np.isfinite(v.reshape(len(v), -1)).all(axis=1)
+        kind = g.kind
+        if kind == "scale":
+            return ~finite | ~(v > 0).all(axis=1)
+        if kind == "shear":
+            return ~finite | (v != 0).any(axis=1)
+        if kind.startswith("rotate_") and len(kind) == len("rotate_xyz"):
+            return ~finite | _near_lock(v[:, "xyz".index(kind[-2])], np.full(len(v), 90.0))
+        if kind == "euler":
+            proper = np.zeros(len(v), bool) if g.proper is None else g.proper
+            return ~finite | _near_lock(v[:, 1], np.where(proper, 0.0, 90.0))
+        if kind == "matrix":
+            lin = v[:, :3, :3]
+            gram = np.einsum("...ki,...kj->...ij", lin, lin)
+            err = np.abs(gram - np.eye(3)).max(axis=(-2, -1))
+            # orthonormal => |det| = 1, so det < 0.5 is every mirror among those
+            return ~finite | ~(err <= ORTHONORMAL_TOL * 0.999) | ~(np.linalg.det(lin) >= 0.5)
+    return np.ones(len(v), dtype=bool)  # a kind without a screen: checked op by op
+
+
+def _near_lock(middle: Array, singular: Array) -> NDArray[np.bool_]:
+    d = np.mod(middle - singular, 180.0)
+    return ~(np.minimum(d, 180.0 - d) > GIMBAL_DEG * 1.001)
 
 
 def _dedupe(found: list[Finding]) -> list[Finding]:

@@ -25,6 +25,7 @@ from ..transform.ops import Op
 from .compose import ComposePlan, check_parents
 from .findings import Finding, missing_meshes, refuse_missing_meshes
 from .matrices import SceneMatrices
+from .op_table import OpTable
 from .paths import ScenePaths, glob_regex
 from .sources import MeshSource
 
@@ -175,6 +176,9 @@ class Scene(SceneMatrices, ScenePaths):
       be projective (last row not ``0 0 0 1``, as USD's transform ops allow) or NaN (a
       local that cannot be computed at a time: ``frame_errors`` says why). Other frames'
       locals are checked finite and affine.
+    - ``op_table(time)``: the frames' ops as arrays (:class:`~.op_table.OpTable`), so that
+      ``check`` screens them with array code and inspects op by op only the frames that
+      may have a finding (``frame(i)``: one of them, without building every frame).
     """
 
     format: str = ""
@@ -184,6 +188,8 @@ class Scene(SceneMatrices, ScenePaths):
     default_time: str = "default (keyed frames at their first key)"
     prototypes: Mapping[str, PrototypeInfo] | None = None
     _make_frames: Callable[[], Sequence[Frame]] | None = None
+    #: ``op_table`` of a plain Scene, set by its reader
+    _op_table_of: Callable[[float | None], OpTable | None] | None = None
 
     def __init__(
         self,
@@ -429,6 +435,11 @@ class Scene(SceneMatrices, ScenePaths):
             ]
         return self._frames
 
+    def frame(self, i: int) -> Frame:
+        """Frame ``i`` (``frames[i]``; a reader whose frames cost much to build may make
+        just this one, as an equal object)."""
+        return self.frames[i]
+
     def __iter__(self) -> Iterator[Frame]:
         return iter(self.frames)
 
@@ -467,3 +478,8 @@ class Scene(SceneMatrices, ScenePaths):
     def _reader_files(self) -> list[str]:
         """Files the reader opened besides the scene file (a reader's override)."""
         return []
+
+    def op_table(self, time: float | None = None) -> OpTable | None:
+        """Every frame's ops at ``time`` as arrays, for ``check`` (a reader's override; see
+        :mod:`xformtree.scene.op_table`). None: ``check`` inspects every frame op by op."""
+        return None if self._op_table_of is None else self._op_table_of(time)

@@ -34,6 +34,7 @@ from numpy.typing import NDArray
 
 from ...errors import XformtreeError
 from ...scene.model import Finding, Frame, Scene
+from ...scene.op_table import OpTable
 from ...transform.ops import Op, trs_matrices
 from ..gcpause import gc_paused
 from .animation import AnimationSet, Channel, read_channels
@@ -146,6 +147,32 @@ class GltfScene(Scene):
                 for i, p in enumerate(self._paths)
             ]
         return self._frames
+
+    def frame(self, i: int) -> Frame:
+        if self._frames is not None:
+            return self._frames[i]
+        p = self.path(i)
+        return GltfFrame(self, i, path=p, name=p.rsplit("/", 1)[-1], parent=int(self.parents[i]))
+
+    def op_table(self, time: float | None = None) -> OpTable:
+        """The nodes' scales and matrices (instances' scales), for ``check``; frames of
+        animated nodes at a time are checked op by op."""
+        n = len(self)
+        g = self._graph
+        node = self.nodes
+        table = OpTable(n, mesh_frames=np.asarray(sorted(self._mesh_sources), dtype=np.int64))
+        is_node = node >= 0
+        has_m = np.zeros(n, dtype=bool)
+        has_m[is_node] = g.has_matrix[node[is_node]]
+        table.add("matrix", np.flatnonzero(has_m), g.local[node[has_m]])
+        trs = np.flatnonzero(is_node & ~has_m)
+        table.add("scale", trs, g.scale[node[trs]])
+        inst = sorted(self._instance_trs)
+        table.add("scale", inst, [self._instance_trs[i][2] for i in inst])
+        anim = self._dynamic_part
+        if time is not None and anim is not None:
+            table.mark("opaque", anim.frames)
+        return table
 
     def _authored_ops(self, i: int) -> list[Op]:
         node = int(self.nodes[i])

@@ -56,6 +56,7 @@ from numpy.typing import NDArray
 
 from ...errors import XformtreeError
 from ...scene.model import Finding, Frame, PrototypeInfo, Scene
+from ...scene.op_table import OpTable
 from ...transform.ops import Op, _num
 from ..gcpause import gc_paused
 from .diagnostics import diagnostics, finding_of, layer_finding, tf_error
@@ -171,6 +172,13 @@ class UsdScene(Scene):
 
     def _reader_files(self) -> list[str]:
         return [layer.realPath for layer in self.stage.GetUsedLayers() if layer.realPath]
+
+    def op_table(self, time: float | None = None) -> OpTable:
+        """The prims' ops as arrays, for ``check`` (:mod:`xformtree.io.usd.op_table`)."""
+        from .op_table import usd_op_table
+
+        with diagnostics(self.source or ""):
+            return usd_op_table(self, time)
 
     def _read_ops(self, index: int, time: float | None) -> tuple[list[UsdOp], list[str]]:
         # Warnings about these ops were reported at load time: captured and dropped here.

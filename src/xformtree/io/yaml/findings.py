@@ -7,7 +7,10 @@ from __future__ import annotations
 import os
 from typing import Any
 
+import numpy as np
+
 from ...scene.model import Finding, Scene
+from ...scene.op_table import OpTable
 from .schema import _show, _Values
 
 
@@ -94,3 +97,70 @@ class _Findings(_Values):
                 )
         out.sort(key=lambda t: (t[0], t[1]))
         return [f for _, _, f in out]
+
+
+class _OpTables(_Values):
+    """The defs' ops as arrays, for ``check`` (rows: defs; see
+    :mod:`xformtree.scene.op_table`)."""
+
+    def _op_table(self, def_of: list[int]) -> OpTable:
+        """The table of the defs' ops (``_evaluate`` must have run): TRS values from the
+        reader's columns, ``ops`` lists walked once; missing meshes are findings already."""
+        from ...rotation.euler import parse_seq
+
+        defs = self.defs
+        table = OpTable(len(defs), np.asarray(def_of, dtype=np.int64), meshes_checked=True)
+        if not defs:
+            return table
+        first = np.fromiter((rec.sample for rec in defs), dtype=np.int64, count=len(defs))
+        sample_def = np.asarray(self.sample_def, dtype=np.int64)
+
+        def firsts(samples: Any) -> tuple[np.ndarray, np.ndarray]:
+            """(defs, positions) of the samples that are their def's first (its ops)."""
+            s = np.asarray(samples, dtype=np.int64)
+            d = sample_def[s]
+            keep = np.flatnonzero(first[d] == s)
+            return d[keep], keep
+
+        scale = self._channels[1]
+        if scale is not None:
+            d, keep = firsts(scale[0])
+            table.add("scale", d, scale[1][keep])
+        for key, col in self.rgroups.items():
+            d, keep = firsts(col.samples)
+            values = self._rvals[key][keep]
+            if key[0] == "r":
+                table.add("rotate_" + key[1], d, values)
+            else:
+                proper = np.full(len(d), parse_seq(key[1]).proper)
+                table.add("euler", d, values, proper)
+        lists: dict[str, tuple[list[int], list[Any]]] = {}
+        proper_of: list[bool] = []
+        for d_ops in (d for d, rec in enumerate(defs) if rec.form == "ops"):
+            stack = list(defs[d_ops].ops or ())
+            while stack:
+                op = stack.pop()
+                kind = op.kind
+                if kind == "about":
+                    stack.extend(op.ops)
+                    continue
+                if kind == "euler":
+                    proper_of.append(parse_seq(str(op.value["seq"])).proper)
+                    value: Any = op.value["angles"]
+                elif kind == "shear":
+                    value = [*dict(op.value).values(), *[0.0] * (6 - len(op.value))]
+                elif kind in _SCREENED or (kind.startswith("rotate_") and len(kind) == 10):
+                    value = op.value
+                else:
+                    continue  # nothing for check but non-finite values (a load error)
+                rows, values = lists.setdefault(kind, ([], []))
+                rows.append(d_ops)
+                shape = _SHAPE.get(kind, (3,))
+                values.append(np.broadcast_to(np.asarray(value, dtype=np.float64), shape))
+        for kind, (rows, values) in lists.items():
+            table.add(kind, rows, np.asarray(values), proper_of if kind == "euler" else None)
+        return table
+
+
+_SCREENED = frozenset({"scale", "matrix", "shear", "euler"})
+_SHAPE = {"matrix": (4, 4), "shear": (6,)}

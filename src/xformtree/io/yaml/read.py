@@ -43,7 +43,7 @@ from ...transform.ops import Op
 from ..gcpause import gc_paused
 from .entries import _Entries
 from .evaluate import _Evaluation
-from .findings import _Findings
+from .findings import _Findings, _OpTables
 from .op_lists import _OpLists
 from .parents import _Parents
 from .parser import YamlDoc, load_yaml_file
@@ -62,7 +62,7 @@ from .schema import (
 __all__ = ["MAX_FRAMES", "NAME_PATTERN", "UNIT_TOL", "load_yaml_scene", "scene_from_yaml"]
 
 
-class _Reader(_Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Findings):
+class _Reader(_Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Findings, _OpTables):
     """One load: structure (entries, prototypes, parents), numbers -> matrices, then the
     frames in output order."""
 
@@ -99,6 +99,7 @@ class _Reader(_Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Findings)
             source=self.file,
         )
         scene.findings = self._findings(scene, def_of)  # paths of the frames concerned only
+        scene._op_table_of = lambda time: self._op_table(def_of)  # for check
         self.locator.freeze(self.defs)
         return scene
 
