@@ -60,10 +60,27 @@ def make_stage(path) -> dict[str, str]:
         for op in ops:
             _op(prim, *op)
         _order(prim, order if order is not None else [op[0] for op in ops])
-        planted[code] = str(prim.GetPath())
+        planted[f"{code} {name}"] = str(prim.GetPath())
         return prim
 
     plant("gimbal-lock", "gimbal", [("xformOp:rotateZXY", t.Float3, Gf.Vec3f(89.96, 5, 10))])
+    plant(
+        "gimbal-lock",
+        "trs_gimbal",
+        [
+            ("xformOp:translate", t.Double3, Gf.Vec3d(1, 2, 3)),
+            ("xformOp:rotateYXZ", t.Float3, Gf.Vec3f(-90.03, 40, -20)),
+            ("xformOp:scale", t.Float3, Gf.Vec3f(1, -2, -1)),
+        ],
+    )
+    plant(
+        "negative-scale",
+        "sr_gimbal",
+        [
+            ("xformOp:scale", t.Float3, Gf.Vec3f(-3, 1, -1)),
+            ("xformOp:rotateXZY", t.Float3, Gf.Vec3f(10, 269.95, 30)),
+        ],
+    )
     plant("singular", "flat", [("xformOp:scale", t.Double3, Gf.Vec3d(0, 1, 1))])
     plant("negative-scale", "turned", [("xformOp:scale", t.Float3, Gf.Vec3f(-1, -1, 1))])
     plant("mirror", "mirrored", [("xformOp:scale", t.Float3, Gf.Vec3f(-1, 2, 1))])
@@ -183,8 +200,8 @@ def test_check_finds_every_planted_problem_and_nothing_else(planted_stage):
     found = check_scene(path)
     got = {(f.code, f.frame) for f in found}
     assert got == want, (got - want, want - got)
-    for code, prim in planted.items():  # one of each kind, where it was planted
-        assert (code, prim) in got, code
+    for what, prim in planted.items():  # one of each kind, where it was planted
+        assert (what.split()[0], prim) in got, what
     by_code = {f.code for f in found if f.severity == "error"}
     assert by_code == {"missing-op-attribute", "singular", "undefined", "non-finite"}
 

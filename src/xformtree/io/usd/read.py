@@ -97,31 +97,32 @@ class UsdScene(Scene):
     def frames(self) -> list[Frame]:
         if self._frames is None:
             parents = self.parents.tolist()
-            is_mesh = self._is_mesh.tolist()
-            frames: list[Frame] = []
-            for i, path in enumerate(self._paths):
-                prim = self._prims[i]
-                if prim is None:  # a PointInstancer instance
-                    frames.append(self._instance_frame(i, path, parents[i]))
-                    continue
-                instance_of = None
-                if prim.IsInstance():
-                    proto = prim.GetPrototype()
-                    instance_of = str(proto.GetPath()) if proto else None
-                frames.append(
-                    UsdFrame(
-                        self,
-                        i,
-                        path,
-                        parents[i],
-                        self._types[i],
-                        mesh=UsdPrimMeshSource(self, i, path) if is_mesh[i] else None,
-                        instance_of=instance_of,
-                        form="usd",
-                    )
-                )
-            self._frames = frames
+            self._frames = [self._make_frame(i, p, parents[i]) for i, p in enumerate(self._paths)]
         return self._frames
+
+    def frame(self, i: int) -> Frame:
+        if self._frames is not None:
+            return self._frames[i]
+        return self._make_frame(i, self._paths[i], int(self.parents[i]))  # just this one
+
+    def _make_frame(self, i: int, path: str, parent: int) -> Frame:
+        prim = self._prims[i]
+        if prim is None:  # a PointInstancer instance
+            return self._instance_frame(i, path, parent)
+        instance_of = None
+        if prim.IsInstance():
+            proto = prim.GetPrototype()
+            instance_of = str(proto.GetPath()) if proto else None
+        return UsdFrame(
+            self,
+            i,
+            path,
+            parent,
+            self._types[i],
+            mesh=UsdPrimMeshSource(self, i, path) if self._is_mesh[i] else None,
+            instance_of=instance_of,
+            form="usd",
+        )
 
     def _instance_frame(self, i: int, path: str, parent: int) -> Frame:
         proto = self._instances.prototype[i]
