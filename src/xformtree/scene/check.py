@@ -22,9 +22,8 @@ else the frame's (for USD: the stage file and the prim path).
 
 from __future__ import annotations
 
-import dataclasses
 import os
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -109,39 +108,83 @@ def check_loaded(scene: Scene, time: float | None = None) -> list[Finding]:
     The frames are screened with array code first (their local matrices, and the op
     values a reader gathers in ``scene.op_table(time)``); only the frames that may have
     a finding are checked op by op. Without a table every frame is."""
-    found: list[Finding] = []
-    for f in scene.findings:
-        severity = "error" if f.code in ERROR_CODES else "warning"
-        found.append(dataclasses.replace(f, severity=severity))
+    from ..io.gcpause import gc_paused
+
+    with gc_paused():  # frames, ops and findings: many small objects, no cycles
+        return _check_loaded(scene, time)
+
+
+def _check_loaded(scene: Scene, time: float | None) -> list[Finding]:
+    found = [  # plain Findings (a reader's may be a lazy subclass), severity decided here
+        _finding(
+            "error" if f.code in ERROR_CODES else "warning",
+            f.code,
+            f.message,
+            f.frame,
+            f.file,
+            f.line,
+            f.col,
+        )
+        for f in scene.findings
+    ]
     table = scene.op_table(time)
     found += _missing_sources(scene, table)
     matrices, local = _check_matrices(scene, time)
     if table is None:
-        for frame in scene.frames:
-            found += _check_frame(scene, frame, time)
+        found += _check_frames(scene, scene.frames, time)
     else:
-        for i in _suspects(scene, table, local).tolist():
-            found += _check_frame(scene, scene.frame(i), time)
+        which = _suspects(scene, table, local).tolist()
+        found += _check_frames(scene, [scene.frame(i) for i in which], time)
     found += matrices
     return _dedupe(found)
 
 
-def _check_frame(scene: Scene, frame: Frame, time: float | None) -> list[Finding]:
-    """Every op of one frame, its reader's warnings and its keyed scale."""
+def _check_frames(scene: Scene, frames: Sequence[Frame], time: float | None) -> list[Finding]:
+    """Every op of each frame, its reader's warnings and its keyed scale (frame by frame;
+    the ops' matrices computed a kind at a time)."""
+    # contributes False: an entry that adds nothing (a reset, a missing or unset value)
+    ops_of = [[op for op in _walk(f.ops_at(time)) if op.contributes] for f in frames]
+    matrices = iter(_op_matrices([op for ops in ops_of for op in ops]))
     found: list[Finding] = []
-    loc = _loc(frame.source) if frame.source else (scene.source, None, None)
-    for op in _walk(frame.ops_at(time)):
-        if not op.contributes:
-            continue  # an entry that adds nothing (a reset, a missing or unset value)
-        where = _loc(op.source) if op.source else loc
-        for severity, code, message in _check_op(op):
-            found.append(_finding(severity, code, message, frame.path, *where))
-    for severity, code, message in frame.warnings():
-        found.append(_finding(severity, code, message, frame.path, *loc))
-    if frame.track is not None and frame.track.scale is not None:
-        for severity, code, message in _check_scale(np.asarray(frame.track.scale), "keyed "):
+    for frame, ops in zip(frames, ops_of, strict=True):
+        loc = _loc(frame.source) if frame.source else (scene.source, None, None)
+        for op in ops:
+            where = _loc(op.source) if op.source else loc
+            for severity, code, message in _check_op(op, next(matrices)):
+                found.append(_finding(severity, code, message, frame.path, *where))
+        for severity, code, message in frame.warnings():
             found.append(_finding(severity, code, message, frame.path, *loc))
+        if frame.track is not None and frame.track.scale is not None:
+            for severity, code, message in _check_scale(np.asarray(frame.track.scale), "keyed "):
+                found.append(_finding(severity, code, message, frame.path, *loc))
     return found
+
+
+def _op_matrices(ops: list[Op]) -> list[Array | XformtreeError]:
+    """``op.matrix()`` of each op, or the error it raises: leaf ops of one kind in one
+    call (one by one when that call fails, so that each error is the op's own)."""
+    from ..transform.ops import _leaf_matrices
+
+    out: list[Array | XformtreeError] = [np.empty(0)] * len(ops)
+    by_kind: dict[str, list[int]] = {}
+    for k, op in enumerate(ops):
+        by_kind.setdefault("" if op.kind == "about" else op.kind, []).append(k)
+    for kind, idx in by_kind.items():
+        if kind:
+            try:
+                batch = _leaf_matrices(kind, [ops[k] for k in idx])
+            except XformtreeError:
+                pass
+            else:
+                for k, m in zip(idx, batch, strict=True):
+                    out[k] = m
+                continue
+        for k in idx:
+            try:
+                out[k] = np.asarray(ops[k].matrix(), dtype=np.float64)
+            except XformtreeError as e:
+                out[k] = e
+    return out
 
 
 def _missing_sources(scene: Scene, table: OpTable | None) -> list[Finding]:
@@ -232,16 +275,16 @@ def _check_scale(s: np.ndarray, what: str = "") -> list[tuple[str, str, str]]:
     return out
 
 
-def _check_op(op: Op) -> list[tuple[str, str, str]]:
+def _check_op(op: Op, m: Array | XformtreeError) -> list[tuple[str, str, str]]:
+    """The findings of one op whose ``matrix()`` is ``m`` (or raised ``m``)."""
     from ..rotation.euler import parse_seq
     from ..rotation.matrix import orthonormal_error
     from ..transform.affine import decompose
 
     out: list[tuple[str, str, str]] = []
     label = op.label()
-    try:
-        m = np.asarray(op.matrix(), dtype=np.float64)
-    except XformtreeError as e:
+    if isinstance(m, XformtreeError):
+        e = m
         what = "inverse is undefined" if op.invert else "matrix is undefined"
         return [("error", "singular" if op.invert else "undefined", f"{label}: {what}: {e}")]
     if not np.isfinite(m).all():
