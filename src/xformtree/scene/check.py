@@ -16,6 +16,12 @@ for USD, ``!resetXformStack!`` not first, unmatched ``!invert!`` or pivot ops, t
 reader's findings (USD's missing sublayers, references, payloads and op attributes are
 errors; a stage without upAxis or metersPerUnit a warning), and a missing mesh source.
 
+Speed: the scene's one load (the traversal ``world`` does) plus array code. The reader's
+``op_table`` (:mod:`.op_table`) holds every frame's op values as arrays; they and the
+stacked local matrices are screened with the thresholds below (with a margin), and only
+the frames that may have a finding get the op-by-op check, which alone words the
+findings, so that they are the same whichever frames were screened out.
+
 Angles are degrees (as in YAML). Findings carry the op's authored location when known,
 else the frame's (for USD: the stage file and the prim path).
 """
