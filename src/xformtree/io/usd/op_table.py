@@ -104,15 +104,18 @@ def usd_op_table(scene: UsdScene, time: float | None) -> OpTable:
     default = Usd.TimeCode.Default()
     get = Usd.Prim.GetAttribute
     orders: dict[str, _Order] = {}
+    last_tokens, order = None, None
     for i in np.flatnonzero(scene._xformable).tolist():
         prim = prims[i]
         tokens = get(prim, "xformOpOrder").Get()
         if not tokens:
             continue
-        key = str(tokens)  # a str of a VtTokenArray costs far less than a tuple of it
-        order = orders.get(key)
-        if order is None:
-            order = orders[key] = _Order(tuple(str(t) for t in tokens))
+        if order is None or tokens != last_tokens:  # neighbours mostly share their order
+            key = str(tokens)  # a str of a VtTokenArray costs far less than a tuple of it
+            order = orders.get(key)
+            if order is None:
+                order = orders[key] = _Order(tuple(str(t) for t in tokens))
+            last_tokens = tokens
         order.rows.append(i)
         for name, got in order.read_at:
             got.append(get(prim, name).Get(code))
