@@ -215,8 +215,10 @@ def main() -> None:
     )
     print(f"ratio XformCache loop / bare PrimRange: {t_loop / t_bare:.1f}")
     t_check = min(check_runs)
+    check_paired = sorted(c / lib[0] for c, lib in zip(check_runs, lib_runs, strict=True))
     print(
         f"check: {t_check:.3f} s; ratio check / (load_usd_scene + world): {t_check / t_lib:.2f} "
+        f"(best runs), {check_paired[len(check_paired) // 2]:.2f} (median of paired runs)  "
         "(target <= 1.5)"
     )
     print("where xformtree's time goes (best of each part):")
