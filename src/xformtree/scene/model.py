@@ -437,7 +437,7 @@ class Scene(SceneMatrices, ScenePaths):
 
     def frame(self, i: int) -> Frame:
         """Frame ``i`` (``frames[i]``; a reader whose frames cost much to build may make
-        just this one, as an equal object)."""
+        just this one)."""
         return self.frames[i]
 
     def __iter__(self) -> Iterator[Frame]:
