@@ -57,6 +57,7 @@ from numpy.typing import NDArray
 
 from ...errors import XformtreeError
 from ...scene.model import Finding, Frame, PrototypeInfo, Scene
+from ...scene.op_table import OpTable
 from ...transform.ops import Op, _num
 from ..gcpause import gc_paused
 from .diagnostics import diagnostics, finding_of, layer_finding, tf_error
@@ -92,6 +93,8 @@ class UsdScene(Scene):
     _resets: NDArray[np.bool_]
     _instances: Instances
     _usd_dynamic: UsdDynamic
+    _hidden: set[int] | None
+    _proto_sources: dict[str, PrototypeMeshSource]
     _xformable: NDArray[np.bool_]
     _is_mesh: NDArray[np.bool_]
     _sampled: NDArray[np.bool_] | None = None
@@ -100,40 +103,44 @@ class UsdScene(Scene):
     def frames(self) -> list[Frame]:
         if self._frames is None:
             parents = self.parents.tolist()
-            is_mesh = self._is_mesh.tolist()
-            groups = self._instances.groups
-            hidden = drawn_by_instancers(self._paths, [(g, self._prims[g]) for g, _ in groups])
-            sources: dict[str, PrototypeMeshSource] = {}
-            frames: list[Frame] = []
-            for i, path in enumerate(self._paths):
-                prim = self._prims[i]
-                if prim is None:  # a PointInstancer instance
-                    proto = self._instances.prototype[i]
-                    if proto not in sources:
-                        sources[proto] = PrototypeMeshSource(self, proto)
-                    mesh = None if i in hidden else sources[proto]
-                    frames.append(self._instance_frame(i, path, parents[i], proto, mesh))
-                    continue
-                instance_of = None
-                if prim.IsInstance():
-                    proto = prim.GetPrototype()
-                    instance_of = str(proto.GetPath()) if proto else None
-                frames.append(
-                    UsdFrame(
-                        self,
-                        i,
-                        path,
-                        parents[i],
-                        self._types[i],
-                        mesh=UsdPrimMeshSource(self, i, path)
-                        if is_mesh[i] and i not in hidden
-                        else None,
-                        instance_of=instance_of,
-                        form="usd",
-                    )
-                )
-            self._frames = frames
+            self._frames = [self._make_frame(i, p, parents[i]) for i, p in enumerate(self._paths)]
         return self._frames
+
+    def frame(self, i: int) -> Frame:
+        if self._frames is not None:
+            return self._frames[i]
+        return self._make_frame(i, self._paths[i], int(self.parents[i]))  # just this one
+
+    def _drawn_by_instancers(self) -> set[int]:
+        """Frames of prototypes below their PointInstancer (computed on first use)."""
+        if self._hidden is None:
+            groups = self._instances.groups
+            self._hidden = drawn_by_instancers(self._paths, [(g, self._prims[g]) for g, _ in groups])
+        return self._hidden
+
+    def _make_frame(self, i: int, path: str, parent: int) -> Frame:
+        prim = self._prims[i]
+        hidden = self._drawn_by_instancers()
+        if prim is None:  # a PointInstancer instance
+            proto = self._instances.prototype[i]
+            if proto not in self._proto_sources:
+                self._proto_sources[proto] = PrototypeMeshSource(self, proto)
+            mesh = None if i in hidden else self._proto_sources[proto]
+            return self._instance_frame(i, path, parent, proto, mesh)
+        instance_of = None
+        if prim.IsInstance():
+            proto = prim.GetPrototype()
+            instance_of = str(proto.GetPath()) if proto else None
+        return UsdFrame(
+            self,
+            i,
+            path,
+            parent,
+            self._types[i],
+            mesh=UsdPrimMeshSource(self, i, path) if self._is_mesh[i] and i not in hidden else None,
+            instance_of=instance_of,
+            form="usd",
+        )
 
     def _instance_frame(
         self, i: int, path: str, parent: int, proto: str, mesh: PrototypeMeshSource | None
@@ -187,6 +194,13 @@ class UsdScene(Scene):
 
     def _reader_files(self) -> list[str]:
         return [layer.realPath for layer in self.stage.GetUsedLayers() if layer.realPath]
+
+    def op_table(self, time: float | None = None) -> OpTable:
+        """The prims' ops as arrays, for ``check`` (:mod:`xformtree.io.usd.op_table`)."""
+        from .op_table import usd_op_table
+
+        with diagnostics(self.source or ""):
+            return usd_op_table(self, time)
 
     def _read_ops(self, index: int, time: float | None) -> tuple[list[UsdOp], list[str]]:
         # Warnings about these ops were reported at load time: captured and dropped here.
@@ -391,6 +405,8 @@ def _scene_of(stage: Any, file: str, warnings: list[str], layers: StageLayers) -
     scene._prims = prims
     scene._instances = instances
     scene._usd_dynamic = dynamic
+    scene._hidden = None
+    scene._proto_sources = {}
     scene._types = types
     scene._resets = reset
     scene._xformable, scene._is_mesh = is_xformable, is_mesh
