@@ -114,8 +114,8 @@ class UsdScene(Scene):
     def _drawn_by_instancers(self) -> set[int]:
         """Frames of prototypes below their PointInstancer (computed on first use)."""
         if self._hidden is None:
-            groups = self._instances.groups
-            self._hidden = drawn_by_instancers(self._paths, [(g, self._prims[g]) for g, _ in groups])
+            instancers = [(g, self._prims[g]) for g, _ in self._instances.groups]
+            self._hidden = drawn_by_instancers(self._paths, instancers)
         return self._hidden
 
     def _make_frame(self, i: int, path: str, parent: int) -> Frame:
