@@ -163,6 +163,7 @@ def read_channels(
     findings: list[Finding] = []
     out: list[Channel] = []
     cache: dict[int, tuple[str, Array, Array]] = {}
+    inputs: dict[Any, Array] = {}  # key times by accessor (samplers often share them)
     for c, ch in enumerate(chans):
         where = f"{here}.channels[{c}]"
         if not isinstance(ch, dict) or not isinstance(ch.get("target"), dict):
@@ -206,7 +207,7 @@ def read_channels(
         if node not in frame_of_node:
             continue  # a node of another scene
         if s not in cache:
-            cache[s] = _sampler(doc, f"{here}.samplers[{s}]", samplers[s])
+            cache[s] = _sampler(doc, f"{here}.samplers[{s}]", samplers[s], inputs)
         interp, times, values = cache[s]
         width = PATHS[path]
         n_keys = len(times)
@@ -226,7 +227,9 @@ def read_channels(
     return out, findings
 
 
-def _sampler(doc: GltfDocument, where: str, sampler: Any) -> tuple[str, Array, Array]:
+def _sampler(
+    doc: GltfDocument, where: str, sampler: Any, inputs: dict[Any, Array]
+) -> tuple[str, Array, Array]:
     if not isinstance(sampler, dict):
         raise doc.error(where, "expected an object")
     interp = sampler.get("interpolation", "LINEAR")
@@ -234,12 +237,18 @@ def _sampler(doc: GltfDocument, where: str, sampler: Any) -> tuple[str, Array, A
         raise doc.error(
             f"{where}.interpolation", f"expected LINEAR, STEP or CUBICSPLINE, got {interp!r}"
         )
-    times = doc.accessor(sampler.get("input"), f"{where}.input")
-    if times.shape[1] != 1 or len(times) == 0:
-        raise doc.error(f"{where}.input", "expected a non-empty SCALAR accessor of times")
-    times = times[:, 0]
-    if not np.isfinite(times).all() or (np.diff(times) <= 0).any():
-        raise doc.error(f"{where}.input", "key times must be finite and strictly increasing")
+    index = sampler.get("input")
+    times = inputs.get(index) if type(index) is int else None
+    if times is None:
+        times = doc.accessor(index, f"{where}.input")
+        if times.shape[1] != 1 or len(times) == 0:
+            raise doc.error(f"{where}.input", "expected a non-empty SCALAR accessor of times")
+        times = times[:, 0]
+        if not np.isfinite(times).all() or (np.diff(times) <= 0).any():
+            raise doc.error(f"{where}.input", "key times must be finite and strictly increasing")
+        times.flags.writeable = False
+        if type(index) is int:
+            inputs[index] = times
     values = doc.accessor(sampler.get("output"), f"{where}.output")
     if not np.isfinite(values).all():
         raise doc.error(f"{where}.output", "values must be finite")

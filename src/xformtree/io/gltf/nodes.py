@@ -14,8 +14,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
-from itertools import chain, compress, repeat
-from operator import is_not, methodcaller
+from itertools import chain
 from typing import Any
 
 import numpy as np
@@ -33,7 +32,6 @@ _BAD_CHARS = re.compile(r"[^A-Za-z0-9_.\-\n]")
 _NUMBER = (int, float)
 _NUMBER_TYPES = frozenset({int, float})
 _KEYS = ("translation", "rotation", "scale", "matrix")
-_MISSING = object()
 
 
 @dataclass
@@ -43,8 +41,9 @@ class NodeGraph:
     ``translation`` (N, 3), ``rotation`` (N, 4) w x y z normalized, ``scale`` (N, 3);
     ``matrix`` (N, 4, 4) for the nodes in ``has_matrix`` (their TRS rows are the defaults);
     ``local`` (N, 4, 4) each node's local matrix; ``authored`` per TRS key the nodes that
-    author it (:meth:`keys_of` gives one node's keys; for ``explain``)
-    authors (for ``explain``)."""
+    author it (:meth:`keys_of` gives one node's keys; for ``explain``); ``kids`` /
+    ``owners`` every ``children`` entry and its parent in file order (repeats dropped);
+    ``top`` each node's root."""
 
     parent: IntArray
     translation: Array
@@ -58,6 +57,9 @@ class NodeGraph:
     findings: list[Finding] = field(default_factory=list)
     authored: dict[str, NDArray[np.bool_]] = field(default_factory=dict)
     instanced: list[int] = field(default_factory=list)  # nodes with EXT_mesh_gpu_instancing
+    kids: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    owners: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    top: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     def keys_of(self, node: int) -> tuple[str, ...]:
         """The TRS keys (translation, rotation, scale, matrix) node ``node`` authors."""
@@ -78,44 +80,42 @@ def _numbers(doc: GltfDocument, where: str, value: Any, n: int) -> list[float]:
 
 
 def _stack(doc: GltfDocument, key: str, rows: list[int], vals: list[Any], n: int) -> Array:
-    """(len(rows), n) float64 of the ``key`` values of nodes ``rows``: lengths checked at
-    C speed (map/set), types by numpy's dtype (booleans, which numpy would take as
-    numbers, only when the file has a ``true``/``false`` at all); a per-node check names
+    """(len(rows), n) float64 of the ``key`` values of nodes ``rows``: shapes checked at C
+    speed (map/set), the values flattened into one list and read by ``np.fromiter``;
+    ``sum`` proves them numbers (it refuses strings, None, lists, objects), booleans are
+    looked for only when the file has a ``true``/``false`` at all. A per-node check names
     the bad one otherwise."""
     if set(map(type, vals)) == {list} and set(map(len, vals)) == {n}:
+        flat = [x for v in vals for x in v]
         try:
-            arr = np.array(vals)  # strings or None give a non-numeric dtype
-        except (TypeError, ValueError):  # a nested list among the numbers
-            arr = np.zeros(0, dtype=object)
+            sum(flat)
+            arr = np.fromiter(flat, np.float64, len(flat))
+        except (TypeError, ValueError, OverflowError):
+            arr = None
         if (
-            arr.dtype.kind in "iuf"
-            and (not doc.has_bools or set(map(type, chain.from_iterable(vals))) <= _NUMBER_TYPES)
+            arr is not None
+            and (not doc.has_bools or set(map(type, flat)) <= _NUMBER_TYPES)
             and np.isfinite(arr).all()
         ):
-            return arr.astype(np.float64, copy=False)
+            return arr.reshape(len(rows), n)
     for i, v in zip(rows, vals, strict=True):
         _numbers(doc, f"nodes[{i}].{key}", v, n)
     return np.array(vals, dtype=np.float64).reshape(len(rows), n)
 
 
-@np.errstate(over="ignore", invalid="ignore")  # huge values: inf/nan, reported by check
 def _present(nodes: list[dict[str, Any]], key: str) -> tuple[list[int], list[Any]]:
-    """(indices, values) of the nodes that have ``key``."""
-    vals = list(map(methodcaller("get", key, _MISSING), nodes))
-    missing = vals.count(_MISSING)
-    if missing == len(vals):
-        return [], []
-    if not missing:
-        return list(range(len(vals))), vals
-    rows = list(compress(range(len(vals)), map(is_not, vals, repeat(_MISSING))))
-    return rows, list(compress(vals, map(is_not, vals, repeat(_MISSING))))
+    """(indices, values) of the nodes that have ``key`` (two comprehensions)."""
+    rows = [i for i, node in enumerate(nodes) if key in node]
+    if len(rows) == len(nodes):
+        return rows, [node[key] for node in nodes]
+    return rows, [nodes[i][key] for i in rows]
 
 
 def node_graph(doc: GltfDocument) -> NodeGraph:
     """Parents and static locals of every node of ``doc`` (see :class:`NodeGraph`).
 
-    Each property's values are collected in one C-level pass; everything else (type
-    checks, children, TRS) runs over all nodes at once."""
+    Each property's values are collected by one comprehension over the nodes; everything
+    else (type checks, children, TRS) runs over all nodes at once in numpy."""
     nodes = doc.items("nodes")
     n = len(nodes)
     children: list[list[int]] = [[]] * n
@@ -123,32 +123,18 @@ def node_graph(doc: GltfDocument) -> NodeGraph:
     if set(map(type, nodes)) - {dict}:
         i = next(i for i, node in enumerate(nodes) if type(node) is not dict)
         raise doc.error(f"nodes[{i}]", f"expected an object, got {type(nodes[i]).__name__}")
-    # One C-level pass per property (map + dict.get), then the nodes that have it.
-    got = {k: _present(nodes, k) for k in (*_KEYS, "children", "extensions")}
-    trs = {k: got[k] for k in _KEYS}
-    kid_rows, kid_lists = got["children"]
-    instanced = got["extensions"][0]
-    names = list(map(methodcaller("get", "name"), nodes))
+    trs = {k: _present(nodes, k) for k in _KEYS}
+    kid_rows, kid_lists = _present(nodes, "children")
+    instanced = _present(nodes, "extensions")[0]
+    names = [node.get("name") for node in nodes]
     if not set(map(type, names)) <= {str, type(None)}:
         i = next(i for i, v in enumerate(names) if v is not None and not isinstance(v, str))
         raise doc.error(f"nodes[{i}].name", f"expected a string, got {names[i]!r}")
-    meshes = list(map(methodcaller("get", "mesh"), nodes))
-    n_meshes = len(doc.items("meshes"))
-    if meshes.count(None) != n:
-        ok = set(map(type, meshes)) <= {int, type(None)}
-        if ok:
-            m = np.array([-1 if v is None else v for v in meshes], dtype=np.int64)
-            ok = bool((m < n_meshes).all()) and bool((m[m != -1] >= 0).all())
-        if not ok:
-            i = next(
-                i
-                for i, v in enumerate(meshes)
-                if v is not None and (type(v) is not int or not 0 <= v < n_meshes)
-            )
-            raise doc.error(
-                f"nodes[{i}].mesh", f"expected an index below {n_meshes}, got {meshes[i]!r}"
-            )
-    parent = _parents(doc, n, kid_rows, kid_lists, children, findings)
+    meshes = [node.get("mesh") for node in nodes]
+    _check_meshes(doc, meshes, len(doc.items("meshes")))
+    kids, owners = _parents(doc, n, kid_rows, kid_lists, children, findings)
+    parent = np.full(n, -1, dtype=np.int64)
+    parent[kids] = owners
     authored = {}
     for k in _KEYS:
         authored[k] = np.zeros(n, dtype=bool)
@@ -159,21 +145,21 @@ def node_graph(doc: GltfDocument) -> NodeGraph:
         if isinstance(nodes[i]["extensions"], dict)
         and "EXT_mesh_gpu_instancing" in nodes[i]["extensions"]
     ]
-    _check_cycles(doc, parent, children)
+    top = _roots_of(doc, parent, children)
     t = np.zeros((n, 3))
     q = np.zeros((n, 4))
     q[:, 0] = 1.0
     s = np.ones((n, 3))
     rows, vals = trs["translation"]
     if rows:
-        t[rows] = _stack(doc, "translation", rows, vals, 3)
+        t[_index(rows, n)] = _stack(doc, "translation", rows, vals, 3)
     rows, vals = trs["scale"]
     if rows:
-        s[rows] = _stack(doc, "scale", rows, vals, 3)
+        s[_index(rows, n)] = _stack(doc, "scale", rows, vals, 3)
     rows, vals = trs["rotation"]
     if rows:
         xyzw = _stack(doc, "rotation", rows, vals, 4)
-        norm = np.linalg.norm(xyzw, axis=1)
+        norm = np.sqrt(np.einsum("ij,ij->i", xyzw, xyzw))
         if (norm == 0).any():
             i = rows[int(np.argmax(norm == 0))]
             raise doc.error(f"nodes[{i}].rotation", "a zero quaternion is not a rotation")
@@ -186,45 +172,13 @@ def node_graph(doc: GltfDocument) -> NodeGraph:
                     file=doc.file,
                 )
             )
-        q[rows] = (xyzw / norm[:, None])[:, [3, 0, 1, 2]]
-    from ...transform.ops import trs_matrices
-
-    local = trs_matrices(t, q, s, None)
+        q[_index(rows, n)] = (xyzw / norm[:, None])[:, [3, 0, 1, 2]]
+    local = _trs(t, q, s)
     has_matrix = np.zeros(n, dtype=bool)
     rows, vals = trs["matrix"]
     if rows:
-        m = _stack(doc, "matrix", rows, vals, 16).reshape(-1, 4, 4).transpose(0, 2, 1)
-        last = m[:, 3, :]
-        bad = (np.abs(last - (0.0, 0.0, 0.0, 1.0)) > 1e-12).any(axis=1)
-        if bad.any():
-            i = rows[int(np.argmax(bad))]
-            raise doc.error(
-                f"nodes[{i}].matrix",
-                "not an affine transform (its last row, elements 3, 7, 11, 15, must be 0 0 0 1)",
-            )
-        local[rows] = m
+        _matrices(doc, rows, vals, local, authored, findings)
         has_matrix[rows] = True
-        det = np.linalg.det(m[:, :3, :3])
-        for j in np.flatnonzero(np.abs(det) < 1e-12).tolist():
-            findings.append(
-                Finding(
-                    "singular",
-                    f"nodes[{rows[j]}].matrix is not invertible (det = {det[j]:.3g}): "
-                    "coordinates cannot be expressed in this node or below it",
-                    file=doc.file,
-                )
-            )
-        for i in rows:
-            extra = [k for k in _KEYS[:3] if authored[k][i]]
-            if extra:
-                findings.append(
-                    Finding(
-                        "matrix-and-trs",
-                        f"nodes[{i}] has both `matrix` and {', '.join(extra)}: glTF allows "
-                        "one or the other; the matrix is used",
-                        file=doc.file,
-                    )
-                )
     return NodeGraph(
         parent,
         t,
@@ -238,7 +192,98 @@ def node_graph(doc: GltfDocument) -> NodeGraph:
         findings,
         authored,
         graph_instanced,
+        kids,
+        owners,
+        top,
     )
+
+
+def _index(rows: list[int], n: int) -> slice | list[int]:
+    """``rows`` as an index (a slice when it is every node)."""
+    return slice(None) if len(rows) == n else rows
+
+
+def _check_meshes(doc: GltfDocument, meshes: list[Any], n_meshes: int) -> None:
+    """Each ``mesh`` None or an index below ``n_meshes`` (the error names the first bad)."""
+    if meshes.count(None) == len(meshes):
+        return
+    ok = set(map(type, meshes)) <= {int, type(None)}
+    if ok:
+        m = np.array([-1 if v is None else v for v in meshes], dtype=np.int64)
+        ok = bool((m < n_meshes).all()) and bool((m[m != -1] >= 0).all())
+    if not ok:
+        i = next(
+            i
+            for i, v in enumerate(meshes)
+            if v is not None and (type(v) is not int or not 0 <= v < n_meshes)
+        )
+        raise doc.error(
+            f"nodes[{i}].mesh", f"expected an index below {n_meshes}, got {meshes[i]!r}"
+        )
+
+
+def _trs(t: Array, q: Array, s: Array) -> Array:
+    """(N, 4, 4) T·R·S of translations, unit w x y z quaternions and scales."""
+    w, x, y, z = q.T
+    out = np.zeros((len(q), 4, 4))
+    r = out[:, :3, :3]
+    r[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    r[:, 0, 1] = 2 * (x * y - w * z)
+    r[:, 0, 2] = 2 * (x * z + w * y)
+    r[:, 1, 0] = 2 * (x * y + w * z)
+    r[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    r[:, 1, 2] = 2 * (y * z - w * x)
+    r[:, 2, 0] = 2 * (x * z - w * y)
+    r[:, 2, 1] = 2 * (y * z + w * x)
+    r[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    r *= s[:, None, :]  # R·diag(s): column j scaled by s[j]
+    out[:, :3, 3] = t
+    out[:, 3, 3] = 1.0
+    return out
+
+
+def _matrices(
+    doc: GltfDocument,
+    rows: list[int],
+    vals: list[Any],
+    local: Array,
+    authored: dict[str, NDArray[np.bool_]],
+    findings: list[Finding],
+) -> None:
+    """The ``matrix`` values of nodes ``rows`` checked (affine; findings for singular ones
+    and for nodes that also author TRS) and written into ``local``."""
+    m = _stack(doc, "matrix", rows, vals, 16).reshape(-1, 4, 4).transpose(0, 2, 1)
+    last = m[:, 3, :]
+    bad = (np.abs(last - (0.0, 0.0, 0.0, 1.0)) > 1e-12).any(axis=1)
+    if bad.any():
+        i = rows[int(np.argmax(bad))]
+        raise doc.error(
+            f"nodes[{i}].matrix",
+            "not an affine transform (its last row, elements 3, 7, 11, 15, must be 0 0 0 1)",
+        )
+    local[rows] = m
+    det = np.linalg.det(m[:, :3, :3])
+    for j in np.flatnonzero(np.abs(det) < 1e-12).tolist():
+        findings.append(
+            Finding(
+                "singular",
+                f"nodes[{rows[j]}].matrix is not invertible (det = {det[j]:.3g}): "
+                "coordinates cannot be expressed in this node or below it",
+                file=doc.file,
+            )
+        )
+    idx = np.asarray(rows, dtype=np.int64)
+    also = np.stack([authored[k][idx] for k in _KEYS[:3]], axis=1)
+    for j in np.flatnonzero(also.any(axis=1)).tolist():
+        extra = [k for k, on in zip(_KEYS[:3], also[j].tolist(), strict=True) if on]
+        findings.append(
+            Finding(
+                "matrix-and-trs",
+                f"nodes[{rows[j]}] has both `matrix` and {', '.join(extra)}: glTF allows "
+                "one or the other; the matrix is used",
+                file=doc.file,
+            )
+        )
 
 
 def _parents(
@@ -248,13 +293,13 @@ def _parents(
     lists: list[Any],
     children: list[list[int]],
     findings: list[Finding],
-) -> IntArray:
-    """Every node's parent from the ``children`` arrays (-1 for none), checked at once:
-    indices in range, no node its own child, at most one parent (the error at the second
-    parent's entry), a child listed twice by one parent a finding (the repeat ignored)."""
-    parent = np.full(n, -1, dtype=np.int64)
+) -> tuple[IntArray, IntArray]:
+    """(kids, owners): every ``children`` entry and the node listing it, in file order,
+    checked at once: indices in range, no node its own child, at most one parent (the
+    error at the second parent's entry), a child listed twice by one parent a finding
+    (the repeat ignored and dropped here and from ``children``)."""
     if not rows:
-        return parent
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
     flat = list(chain.from_iterable(lists)) if set(map(type, lists)) == {list} else None
     if flat is None or (flat and set(map(type, flat)) != {int}):
         for i, kids in zip(rows, lists, strict=True):
@@ -303,13 +348,12 @@ def _parents(
             f"nodes[{i}].children[{k}]",
             f"node {c} already has parent node {first}: a node has at most one parent",
         )
-    parent[kid_k] = owner_k
     if len(kid_k) != len(kid):
         for r, kids in enumerate(lists):
             lists[r] = list(dict.fromkeys(kids))
     for i, kids in zip(rows, lists, strict=True):
         children[i] = kids
-    return parent
+    return kid_k, owner_k
 
 
 def _where(rows: list[int], lists: list[Any], j: int) -> tuple[int, int]:
@@ -321,18 +365,19 @@ def _where(rows: list[int], lists: list[Any], j: int) -> tuple[int, int]:
     raise IndexError(j)
 
 
-def _check_cycles(doc: GltfDocument, parent: IntArray, children: list[list[int]]) -> None:
-    """Nodes whose parent chain never ends (pointer doubling, O(N log N) in numpy)."""
+def _roots_of(doc: GltfDocument, parent: IntArray, children: list[list[int]]) -> IntArray:
+    """Each node's root (the end of its parent chain; pointer doubling, O(N log N) in
+    numpy); an error at a ``children`` entry of a cycle when a chain never ends."""
     n = len(parent)
-    if n == 0:
-        return
-    up = np.where(parent < 0, n, parent)
-    up = np.append(up, n)
+    top = np.where(parent < 0, np.arange(n), parent)
     for _ in range(int(np.ceil(np.log2(n + 1))) + 1):
-        up = up[up]
-    stuck = np.flatnonzero(up[:n] != n)
+        up = top[top]
+        if np.array_equal(up, top):
+            break
+        top = up
+    stuck = np.flatnonzero(parent[top] >= 0) if n else top
     if not len(stuck):
-        return
+        return top
     i = int(stuck[0])
     seen: dict[int, int] = {}
     chain: list[int] = []

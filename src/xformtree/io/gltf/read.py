@@ -26,6 +26,7 @@ missing, required extensions this reader does not know.
 
 from __future__ import annotations
 
+import gc
 import os
 from typing import Any
 
@@ -328,7 +329,14 @@ def load_gltf_scene(
     """Read a glTF 2.0 file (.gltf or .glb) as a :class:`GltfScene` (see the module
     docstring). ``scene`` and ``animation`` pick a scene / animation by index or name."""
     with gc_paused():  # the JSON and the frame lists are many containers and no cycles
-        return _load(path, scene, animation)
+        scene_ = _load(path, scene, animation)
+        # Straight to the oldest generation: the young-generation pass that would
+        # otherwise follow the pause would scan every container just made, and find no
+        # garbage (they live as long as the scene). Cycles left elsewhere are still
+        # collected, by the next full collection.
+        gc.freeze()
+        gc.unfreeze()
+    return scene_
 
 
 def _load(path: str | os.PathLike[str], scene: Any, animation: Any) -> GltfScene:
@@ -357,7 +365,10 @@ def _load(path: str | os.PathLike[str], scene: Any, animation: Any) -> GltfScene
     anim_index = _pick(doc, "animations", animation, None) if doc.items("animations") else None
     if animation is not None and anim_index is None:
         raise XformtreeError("the file has no animations", file=doc.file)
-    frame_of_node = {n: f for f, n in enumerate(b.nodes) if n >= 0}
+    if len(b.nodes) == len(b.order):  # no instance frames
+        frame_of_node = dict(zip(b.order, range(len(b.order)), strict=True))
+    else:
+        frame_of_node = {n: f for f, n in enumerate(b.nodes) if n >= 0}
     dynamic = None
     title = None
     if anim_index is not None:

@@ -18,6 +18,71 @@ __all__ = ["Walk"]
 Array = NDArray[np.float64]
 
 
+def preorder(graph: NodeGraph, roots: list[int]) -> NDArray[np.int64]:
+    """The nodes below ``roots`` in depth-first order (children in ``children`` order),
+    computed with arrays: each node's successor in that order is its first child, else
+    the next sibling of its nearest ancestor-or-self that has one (found by pointer
+    jumping); the position of each node is its distance along the successors (list
+    ranking by pointer doubling). O(N log N), a fixed number of numpy passes whatever
+    the depth."""
+    n = len(graph.parent)
+    if not roots:
+        return np.zeros(0, dtype=np.int64)
+    top_, end = n, n + 1  # a virtual parent of the roots, and the end of the order
+    kids, owners = graph.kids, graph.owners
+    first = np.full(n + 2, end, dtype=np.int64)
+    nxt = np.full(n + 2, end, dtype=np.int64)
+    r = np.asarray(roots, dtype=np.int64)
+    first[top_] = r[0]
+    nxt[r[:-1]] = r[1:]
+    if len(kids):
+        new = np.ones(len(kids), dtype=bool)
+        new[1:] = owners[1:] != owners[:-1]
+        first[owners[new]] = kids[new]
+        same = ~new[1:]
+        nxt[kids[:-1][same]] = kids[1:][same]
+    up = np.append(np.where(graph.parent < 0, top_, graph.parent), [top_, end])
+    anc = np.where(nxt != end, np.arange(n + 2), up)  # fixed: has a next sibling, or top
+    while True:
+        step = anc[anc]
+        if np.array_equal(step, anc):
+            break
+        anc = step
+    succ = np.where(first != end, first, nxt[anc])
+    succ[end] = end
+    rank = np.ones(n + 2, dtype=np.int64)  # steps to the end along succ
+    rank[end] = 0
+    while True:
+        rank = rank + rank[succ]
+        succ = succ[succ]
+        if (succ == end).all():
+            break
+    reach = np.zeros(n + 1, dtype=bool)
+    reach[r] = True
+    nodes = np.flatnonzero(reach[graph.top])
+    order = np.empty(len(nodes), dtype=np.int64)
+    order[rank[top_] - 1 - rank[nodes]] = nodes
+    return order
+
+
+def _unique_siblings(seg: list[str], roots: list[int], graph: NodeGraph) -> None:
+    """Make sibling segments (and the roots') unique in place: only groups holding a
+    segment that occurs more than once in the whole file can need it."""
+    if len(set(seg)) == len(seg):
+        return
+    counts: dict[str, int] = {}
+    for s in seg:
+        counts[s] = counts.get(s, 0) + 1
+    dup = [i for i, s in enumerate(seg) if counts[s] > 1]
+    groups = {int(p) for p in graph.parent[dup].tolist()}
+    for group in [roots, *(graph.children[p] for p in sorted(groups - {-1}))]:
+        if len(group) > 1:
+            names = list(map(seg.__getitem__, group))
+            if len(set(names)) != len(names):
+                for c, name in zip(group, _unique(names, group), strict=True):
+                    seg[c] = name
+
+
 def _unique(segs: list[str], nodes: list[int]) -> list[str]:
     """Siblings' segments made unique: each repeat gets ``_<node index>`` appended."""
     seen: set[str] = set()
@@ -38,6 +103,7 @@ class Walk:
         self.names: list[str] = []
         self.parents: list[int] = []
         self.nodes: list[int] = []
+        self.order: list[int] = []  # the scene's nodes depth-first (nodes less instances)
         self.instance_of: list[int] = []
         self.locals: Any = []
         self.instance_trs: dict[int, tuple[Array, Array, Array]] = {}
@@ -49,32 +115,16 @@ class Walk:
         group), then the instance frames."""
         g = self.graph
         seg = segment_names(g.names, range(len(g.names)))
-        for group in [roots, *(k for k in g.children if len(k) > 1)]:
-            names = list(map(seg.__getitem__, group))
-            if len(set(names)) != len(names):
-                for c, name in zip(group, _unique(names, group), strict=True):
-                    seg[c] = name
-        order: list[int] = []
-        parents: list[int] = []
-        stack = roots[::-1]
-        pstack = [-1] * len(roots)
-        children = g.children
-        pop, ppop, push, ppush = stack.pop, pstack.pop, stack.extend, pstack.extend
-        add, padd = order.append, parents.append
-        f = 0
-        while stack:
-            node = pop()
-            add(node)
-            padd(ppop())
-            kids = children[node]
-            if kids:
-                push(kids[::-1])
-                ppush([f] * len(kids))
-            f += 1
-        self.nodes, self.parents = order, parents
+        _unique_siblings(seg, roots, g)
+        order_arr = preorder(g, roots)
+        order = order_arr.tolist()
+        frame = np.full(len(g.parent) + 1, -1, dtype=np.int64)  # frame of node; [-1]: none
+        frame[order_arr] = np.arange(len(order_arr))
+        parents = frame[g.parent[order_arr]].tolist()
+        self.nodes, self.parents, self.order = order, parents, order
         self.names = list(map(seg.__getitem__, order))
         self.instance_of = [-1] * len(order)
-        self.locals = g.local[np.asarray(order, dtype=np.int64)] if order else np.zeros((0, 4, 4))
+        self.locals = g.local[order_arr]
         inst = set(g.instanced)
         instanced = (
             [
