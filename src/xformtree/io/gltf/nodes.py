@@ -13,8 +13,9 @@ singular matrix, a node listed twice, nodes used by no scene).
 from __future__ import annotations
 
 import re
+from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from itertools import chain
 from typing import Any
 
 import numpy as np
@@ -52,8 +53,9 @@ class NodeGraph:
     has_matrix: NDArray[np.bool_]
     local: Array
     names: list[str | None]
-    children: list[list[int]]
+    children: dict[int, list[int]]  # the nodes that have children: their list
     meshes: list[int | None]
+    mesh_index: IntArray  # each node's mesh, -1 for none
     findings: list[Finding] = field(default_factory=list)
     authored: dict[str, NDArray[np.bool_]] = field(default_factory=dict)
     instanced: list[int] = field(default_factory=list)  # nodes with EXT_mesh_gpu_instancing
@@ -86,7 +88,8 @@ def _stack(doc: GltfDocument, key: str, rows: list[int], vals: list[Any], n: int
     looked for only when the file has a ``true``/``false`` at all. A per-node check names
     the bad one otherwise."""
     if set(map(type, vals)) == {list} and set(map(len, vals)) == {n}:
-        flat = [x for v in vals for x in v]
+        flat: list[Any] = []
+        deque(map(flat.extend, vals), 0)  # one C-level pass
         try:
             sum(flat)
             arr = np.fromiter(flat, np.float64, len(flat))
@@ -118,7 +121,6 @@ def node_graph(doc: GltfDocument) -> NodeGraph:
     else (type checks, children, TRS) runs over all nodes at once in numpy."""
     nodes = doc.items("nodes")
     n = len(nodes)
-    children: list[list[int]] = [[]] * n
     findings: list[Finding] = []
     if set(map(type, nodes)) - {dict}:
         i = next(i for i, node in enumerate(nodes) if type(node) is not dict)
@@ -131,8 +133,9 @@ def node_graph(doc: GltfDocument) -> NodeGraph:
         i = next(i for i, v in enumerate(names) if v is not None and not isinstance(v, str))
         raise doc.error(f"nodes[{i}].name", f"expected a string, got {names[i]!r}")
     meshes = [node.get("mesh") for node in nodes]
-    _check_meshes(doc, meshes, len(doc.items("meshes")))
-    kids, owners = _parents(doc, n, kid_rows, kid_lists, children, findings)
+    mesh_index = _check_meshes(doc, meshes, len(doc.items("meshes")))
+    kids, owners = _parents(doc, n, kid_rows, kid_lists, findings)
+    children = dict(zip(kid_rows, kid_lists, strict=True))
     parent = np.full(n, -1, dtype=np.int64)
     parent[kids] = owners
     authored = {}
@@ -189,6 +192,7 @@ def node_graph(doc: GltfDocument) -> NodeGraph:
         names,
         children,
         meshes,
+        mesh_index,
         findings,
         authored,
         graph_instanced,
@@ -203,23 +207,24 @@ def _index(rows: list[int], n: int) -> slice | list[int]:
     return slice(None) if len(rows) == n else rows
 
 
-def _check_meshes(doc: GltfDocument, meshes: list[Any], n_meshes: int) -> None:
-    """Each ``mesh`` None or an index below ``n_meshes`` (the error names the first bad)."""
+def _check_meshes(doc: GltfDocument, meshes: list[Any], n_meshes: int) -> IntArray:
+    """Each node's ``mesh`` (-1 for none), checked to be an index below ``n_meshes`` (the
+    error names the first bad)."""
+    index = np.full(len(meshes), -1, dtype=np.int64)
     if meshes.count(None) == len(meshes):
-        return
-    ok = set(map(type, meshes)) <= {int, type(None)}
-    if ok:
-        m = np.array([-1 if v is None else v for v in meshes], dtype=np.int64)
-        ok = bool((m < n_meshes).all()) and bool((m[m != -1] >= 0).all())
-    if not ok:
-        i = next(
-            i
-            for i, v in enumerate(meshes)
-            if v is not None and (type(v) is not int or not 0 <= v < n_meshes)
-        )
-        raise doc.error(
-            f"nodes[{i}].mesh", f"expected an index below {n_meshes}, got {meshes[i]!r}"
-        )
+        return index
+    if set(map(type, meshes)) <= {int, type(None)}:
+        rows = [i for i, v in enumerate(meshes) if v is not None]
+        got = list(map(meshes.__getitem__, rows))
+        if min(got) >= 0 and max(got) < n_meshes:
+            index[rows] = got
+            return index
+    i = next(
+        i
+        for i, v in enumerate(meshes)
+        if v is not None and (type(v) is not int or not 0 <= v < n_meshes)
+    )
+    raise doc.error(f"nodes[{i}].mesh", f"expected an index below {n_meshes}, got {meshes[i]!r}")
 
 
 def _trs(t: Array, q: Array, s: Array) -> Array:
@@ -291,16 +296,18 @@ def _parents(
     n: int,
     rows: list[int],
     lists: list[Any],
-    children: list[list[int]],
     findings: list[Finding],
 ) -> tuple[IntArray, IntArray]:
     """(kids, owners): every ``children`` entry and the node listing it, in file order,
     checked at once: indices in range, no node its own child, at most one parent (the
     error at the second parent's entry), a child listed twice by one parent a finding
-    (the repeat ignored and dropped here and from ``children``)."""
+    (the repeat ignored, and dropped here and from ``lists``)."""
     if not rows:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    flat = list(chain.from_iterable(lists)) if set(map(type, lists)) == {list} else None
+    flat: list[Any] | None = None
+    if set(map(type, lists)) == {list}:
+        flat = []
+        deque(map(flat.extend, lists), 0)
     if flat is None or (flat and set(map(type, flat)) != {int}):
         for i, kids in zip(rows, lists, strict=True):
             if not isinstance(kids, list):
@@ -311,7 +318,7 @@ def _parents(
                         f"nodes[{i}].children[{k}]", f"expected a node index, got {c!r}"
                     )
     kid = np.asarray(flat, dtype=np.int64)
-    owner = np.repeat(np.asarray(rows, dtype=np.int64), [len(x) for x in lists])
+    owner = np.repeat(np.asarray(rows, dtype=np.int64), list(map(len, lists)))
     bad = (kid < 0) | (kid >= n) | (kid == owner)
     if bad.any():
         j = int(np.argmax(bad))
@@ -351,8 +358,6 @@ def _parents(
     if len(kid_k) != len(kid):
         for r, kids in enumerate(lists):
             lists[r] = list(dict.fromkeys(kids))
-    for i, kids in zip(rows, lists, strict=True):
-        children[i] = kids
     return kid_k, owner_k
 
 
@@ -365,7 +370,7 @@ def _where(rows: list[int], lists: list[Any], j: int) -> tuple[int, int]:
     raise IndexError(j)
 
 
-def _roots_of(doc: GltfDocument, parent: IntArray, children: list[list[int]]) -> IntArray:
+def _roots_of(doc: GltfDocument, parent: IntArray, children: dict[int, list[int]]) -> IntArray:
     """Each node's root (the end of its parent chain; pointer doubling, O(N log N) in
     numpy); an error at a ``children`` entry of a cycle when a chain never ends."""
     n = len(parent)
@@ -392,14 +397,20 @@ def _roots_of(doc: GltfDocument, parent: IntArray, children: list[list[int]]) ->
     raise doc.error(f"nodes[{first}].children[{k}]", f"node cycle: {members}")
 
 
-def segment_names(names: list[str | None], nodes: list[int]) -> list[str]:
+def segment_names(names: list[str | None], nodes: Sequence[int]) -> list[str]:
     """Path segments of the given nodes: the name with every character outside
     ``[A-Za-z0-9_.-]`` replaced by ``_``; ``node_<index>`` when there is no name or it is
     empty (one regular-expression pass over all names joined)."""
-    raw = [names[i] or "" for i in nodes]
+    every = isinstance(nodes, range) and nodes == range(len(names))
+    if every and None not in names:
+        raw: list[str] = names  # type: ignore[assignment]
+    else:
+        raw = [names[i] or "" for i in nodes]
     joined = "\n".join(raw)
     if joined.count("\n") == len(raw) - 1 or not raw:
         segs = _BAD_CHARS.sub("_", joined).split("\n") if raw else []
     else:  # a name holds a newline itself
         segs = [re.sub(r"[^A-Za-z0-9_.\-]", "_", r) for r in raw]
+    if "" not in segs:
+        return segs
     return [s or f"node_{i}" for s, i in zip(segs, nodes, strict=True)]

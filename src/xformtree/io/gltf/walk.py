@@ -136,11 +136,10 @@ class Walk:
             else []
         )
         inst_frames = {f for f, _ in instanced}
-        mesh_of = g.meshes
-        for f in np.flatnonzero([mesh_of[node] is not None for node in order]).tolist():
+        mesh_of = g.mesh_index[order_arr]
+        for f in np.flatnonzero(mesh_of >= 0).tolist():
             if f not in inst_frames:
-                node = order[f]
-                self.mesh_sources[f] = GltfMeshSource(self.doc, mesh_of[node], node)  # type: ignore[arg-type]
+                self.mesh_sources[f] = GltfMeshSource(self.doc, int(mesh_of[f]), order[f])
         if instanced:
             self._instances(instanced)
 
