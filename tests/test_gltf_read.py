@@ -56,14 +56,20 @@ def pack_glb(doc: dict, binary: bytes | None) -> bytes:
     return struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body
 
 
-def accessor(doc: dict, binary: bytes | None, i: int) -> np.ndarray:
+def accessor(doc: dict, binary: bytes | None, i: int, base: Path | None = None) -> np.ndarray:
     """Float accessors and normalized int16 only (what the test files use), with stride
-    and sparse substitution, written plainly."""
+    and sparse substitution, written plainly. Buffers: the GLB ``binary``, data URIs, or
+    files named relative to the folder ``base``."""
     acc = doc["accessors"][i]
     width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}[acc["type"]]
     view = doc["bufferViews"][acc["bufferView"]]
     uri = doc["buffers"][view["buffer"]].get("uri")
-    buf = binary if uri is None else base64.b64decode(uri.split(",", 1)[1])
+    if uri is None:
+        buf = binary
+    elif uri.startswith("data:"):
+        buf = base64.b64decode(uri.split(",", 1)[1])
+    else:
+        buf = (base / uri).read_bytes()
     dt, size = {5126: ("<f4", 4), 5122: ("<i2", 2)}[acc["componentType"]]
     stride = view.get("byteStride", width * size)
     start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
@@ -140,7 +146,7 @@ def trimesh_worlds(path: Path, tmp: Path) -> dict[int, np.ndarray]:
         copy.write_bytes(pack_glb(doc, binary))
     else:
         copy.write_text(json.dumps(doc))
-        for b in doc.get("buffers", []):
+        for b in doc.get("buffers", []) + doc.get("images", []):
             if "uri" in b and not b["uri"].startswith("data:"):
                 shutil.copy(path.parent / b["uri"], tmp / b["uri"])
     scene = trimesh.load(copy, force="scene")
@@ -259,13 +265,15 @@ def sample_cubic(times, values, t):
     )
 
 
-def hand_animated(doc: dict, anim: int, t: float) -> dict[int, dict]:
+def hand_animated(
+    doc: dict, anim: int, t: float, binary: bytes | None = None, base: Path | None = None
+) -> dict[int, dict]:
     over: dict[int, dict] = {}
     a = doc["animations"][anim]
     for ch in a["channels"]:
         smp = a["samplers"][ch["sampler"]]
-        times = accessor(doc, None, smp["input"])[:, 0]
-        values = accessor(doc, None, smp["output"])
+        times = accessor(doc, binary, smp["input"], base)[:, 0]
+        values = accessor(doc, binary, smp["output"], base)
         path = ch["target"]["path"]
         interp = smp.get("interpolation", "LINEAR")
         if interp == "STEP":
