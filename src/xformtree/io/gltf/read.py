@@ -380,10 +380,11 @@ def _load(path: str | os.PathLike[str], scene: Any, animation: Any) -> GltfScene
         if channels:
             dynamic = _Animated(title, channels, frame_of_node, graph)
     local = np.asarray(b.locals)
+    frame_nodes, frame_parents, instance_of = b.arrays()
     out = GltfScene.__new__(GltfScene)
     out._init(  # paths joined from the names on demand, as for a YAML scene
         None,
-        np.asarray(b.parents, dtype=np.int64),
+        frame_parents,
         local,
         [],
         [],
@@ -400,12 +401,12 @@ def _load(path: str | os.PathLike[str], scene: Any, animation: Any) -> GltfScene
         time_range=None if dynamic is None else dynamic.sets.time_range,
     )
     out.document = doc
-    out.nodes = np.asarray(b.nodes, dtype=np.int64)
+    out.nodes = frame_nodes
     out.scene_index = scene_index
     out.animation_index = anim_index
     out.animation_name = title
     out._graph = graph
-    out._instance_of = np.asarray(b.instance_of, dtype=np.int64)
+    out._instance_of = instance_of
     out._instance_trs = b.instance_trs
     out._mesh_sources = b.mesh_sources
     out._dynamic_part = dynamic

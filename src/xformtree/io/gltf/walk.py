@@ -105,6 +105,7 @@ class Walk:
         self.nodes: list[int] = []
         self.order: list[int] = []  # the scene's nodes depth-first (nodes less instances)
         self.instance_of: list[int] = []
+        self._arrays: tuple[NDArray[np.int64], NDArray[np.int64]] | None = None
         self.locals: Any = []
         self.instance_trs: dict[int, tuple[Array, Array, Array]] = {}
         self.mesh_sources: dict[int, GltfMeshSource] = {}
@@ -120,8 +121,9 @@ class Walk:
         order = order_arr.tolist()
         frame = np.full(len(g.parent) + 1, -1, dtype=np.int64)  # frame of node; [-1]: none
         frame[order_arr] = np.arange(len(order_arr))
-        parents = frame[g.parent[order_arr]].tolist()
-        self.nodes, self.parents, self.order = order, parents, order
+        parents_arr = frame[g.parent[order_arr]]
+        self._arrays = (order_arr, parents_arr)  # until instance frames are inserted
+        self.nodes, self.parents, self.order = order, parents_arr.tolist(), order
         self.names = list(map(seg.__getitem__, order))
         self.instance_of = [-1] * len(order)
         self.locals = g.local[order_arr]
@@ -226,9 +228,21 @@ class Walk:
                             self.doc, mesh, self.nodes[owner], instance=i
                         )
         self.names, self.parents, self.nodes = names_out, parents, nodes
+        self._arrays = None
         self.instance_of = inst_of
         self.locals = np.asarray(locs)
         self.mesh_sources = mesh_sources
+
+    def arrays(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+        """(nodes, parents, instance_of) of the frames as int64 arrays."""
+        if self._arrays is not None:
+            nodes, parents = self._arrays
+            return nodes, parents, np.full(len(nodes), -1, dtype=np.int64)
+        return (
+            np.asarray(self.nodes, dtype=np.int64),
+            np.asarray(self.parents, dtype=np.int64),
+            np.asarray(self.instance_of, dtype=np.int64),
+        )
 
     def _subtree_ends(self) -> list[int]:
         """For each frame, the last frame of its subtree (depth-first order)."""
