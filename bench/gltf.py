@@ -18,7 +18,8 @@ measured functions take turns:
 - ``trimesh``    ``trimesh.load(file, force="scene")`` and every node's world matrix
                  (``scene.graph.get``), once (it takes long)
 
-Ratios printed: trimesh / xformtree (target >= 20) and xformtree / floor (target <= 2).
+Ratios printed: trimesh / xformtree (target >= 20) and xformtree / floor (target <= 2),
+the latter also in CPU time (steadier when other processes share the cores).
 World matrices are cross-checked against trimesh's (max |difference|). Not a test: the
 machine is shared and the numbers are noisy.
 """
@@ -133,17 +134,20 @@ def floor(path: Path) -> float:
     return total + len(doc["nodes"])
 
 
-def interleaved(fns: list, repeat: int) -> list[float]:
-    """Best time of each function over ``repeat`` rounds, the functions taking turns in
-    each round (on a shared machine the load drifts; taking turns exposes each to it)."""
+def interleaved(fns: list, repeat: int) -> tuple[list[float], list[float]]:
+    """Best wall time and best CPU time of each function over ``repeat`` rounds, the
+    functions taking turns in each round (on a shared machine the load drifts; taking
+    turns exposes each to it, and CPU time leaves out the waits for a core)."""
     best = [float("inf")] * len(fns)
+    cpu = [float("inf")] * len(fns)
     for _ in range(repeat):
         for k, fn in enumerate(fns):
             gc.collect()
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             fn()
             best[k] = min(best[k], time.perf_counter() - t0)
-    return best
+            cpu[k] = min(cpu[k], time.process_time() - c0)
+    return best, cpu
 
 
 def main() -> None:
@@ -158,7 +162,7 @@ def main() -> None:
         generate(path, args.nodes)
         meta.write_text(str(args.nodes))
     print(f"{path}: {args.nodes} nodes, {path.stat().st_size / 1e6:.1f} MB")
-    t_floor, t_ours, t_anim = interleaved(
+    (t_floor, t_ours, t_anim), (c_floor, c_ours, c_anim) = interleaved(
         [
             lambda: floor(path),
             lambda: xformtree.load(path).world(),
@@ -184,7 +188,10 @@ def main() -> None:
     print(f"xformtree load + world(t) animated  {t_anim * 1e3:9.1f} ms")
     print(f"trimesh load + every node's world   {t_tm * 1e3:9.1f} ms")
     print(f"trimesh / xformtree = {t_tm / t_ours:.1f}x (target >= 20)")
-    print(f"xformtree / floor = {t_ours / t_floor:.2f}x (target <= 2)")
+    print(
+        f"xformtree / floor = {t_ours / t_floor:.2f}x (target <= 2; CPU time "
+        f"{c_ours / c_floor:.2f}x, animated {c_anim / c_floor:.2f}x)"
+    )
     print(f"max |world - trimesh world| = {diff:.2e} (trimesh's get() rounds near-rigid ones)")
 
 
