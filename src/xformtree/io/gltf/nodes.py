@@ -13,9 +13,11 @@ singular matrix, a node listed twice, nodes used by no scene).
 from __future__ import annotations
 
 import re
+from array import array
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from itertools import chain
 from typing import Any
 
 import numpy as np
@@ -83,24 +85,22 @@ def _numbers(doc: GltfDocument, where: str, value: Any, n: int) -> list[float]:
 
 def _stack(doc: GltfDocument, key: str, rows: list[int], vals: list[Any], n: int) -> Array:
     """(len(rows), n) float64 of the ``key`` values of nodes ``rows``: shapes checked at C
-    speed (map/set), the values flattened into one list and read by ``np.fromiter``;
-    ``sum`` proves them numbers (it refuses strings, None, lists, objects), booleans are
-    looked for only when the file has a ``true``/``false`` at all. A per-node check names
-    the bad one otherwise."""
+    speed (map/set), the values converted by one C-level pass into an ``array("d")``
+    (which refuses strings, None, lists and objects); booleans, which it would take as
+    numbers, are looked for only when the file has a ``true``/``false`` at all. A
+    per-node check names the bad one otherwise."""
     if set(map(type, vals)) == {list} and set(map(len, vals)) == {n}:
-        flat: list[Any] = []
-        deque(map(flat.extend, vals), 0)  # one C-level pass
+        got = array("d")
         try:
-            sum(flat)
-            arr = np.fromiter(flat, np.float64, len(flat))
-        except (TypeError, ValueError, OverflowError):
-            arr = None
-        if (
-            arr is not None
-            and (not doc.has_bools or set(map(type, flat)) <= _NUMBER_TYPES)
-            and np.isfinite(arr).all()
+            deque(map(got.extend, vals), 0)
+        except (TypeError, OverflowError):
+            got = None
+        if got is not None and (
+            not doc.has_bools or set(map(type, chain.from_iterable(vals))) <= _NUMBER_TYPES
         ):
-            return arr.reshape(len(rows), n)
+            arr = np.frombuffer(got, dtype=np.float64)
+            if np.isfinite(arr).all():
+                return arr.reshape(len(rows), n)
     for i, v in zip(rows, vals, strict=True):
         _numbers(doc, f"nodes[{i}].{key}", v, n)
     return np.array(vals, dtype=np.float64).reshape(len(rows), n)
@@ -229,20 +229,11 @@ def _check_meshes(doc: GltfDocument, meshes: list[Any], n_meshes: int) -> IntArr
 
 def _trs(t: Array, q: Array, s: Array) -> Array:
     """(N, 4, 4) T·R·S of translations, unit w x y z quaternions and scales."""
-    w, x, y, z = q.T
+    from ...rotation.matrix import matrix_from_quat
+
     out = np.zeros((len(q), 4, 4))
-    r = out[:, :3, :3]
-    r[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    r[:, 0, 1] = 2 * (x * y - w * z)
-    r[:, 0, 2] = 2 * (x * z + w * y)
-    r[:, 1, 0] = 2 * (x * y + w * z)
-    r[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    r[:, 1, 2] = 2 * (y * z - w * x)
-    r[:, 2, 0] = 2 * (x * z - w * y)
-    r[:, 2, 1] = 2 * (y * z + w * x)
-    r[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    r *= s[:, None, :]  # R·diag(s): column j scaled by s[j]
-    out[:, :3, 3] = t
+    np.multiply(matrix_from_quat(q).reshape(-1, 3, 3), s[:, None, :], out=out[:, :3, :3])
+    out[:, :3, 3] = t  # R·diag(s): column j of R scaled by s[j]
     out[:, 3, 3] = 1.0
     return out
 
