@@ -23,8 +23,8 @@ def preorder(graph: NodeGraph, roots: list[int]) -> NDArray[np.int64]:
     computed with arrays: each node's successor in that order is its first child, else
     the next sibling of its nearest ancestor-or-self that has one (found by pointer
     jumping); the position of each node is its distance along the successors (list
-    ranking by pointer doubling). O(N log N), a fixed number of numpy passes whatever
-    the depth."""
+    ranking by pointer doubling). O(N log N) work in O(log N) numpy passes, however
+    deep the tree."""
     n = len(graph.parent)
     if not roots:
         return np.zeros(0, dtype=np.int64)
