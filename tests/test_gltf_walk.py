@@ -112,3 +112,11 @@ def test_a_deep_chain(tmp_path: Path) -> None:
     assert scene.parents.tolist() == list(range(-1, n - 1))
     assert scene.paths()[2] == "/node_0/node_1/node_2"
     np.testing.assert_allclose(scene.world()[:, :3, 3], np.cumsum(t, axis=0), atol=1e-9)
+
+
+@pytest.mark.parametrize("doc", [{"scenes": [{"nodes": []}], "nodes": []}, {}])
+def test_a_file_without_nodes_is_an_empty_scene(doc: dict, tmp_path: Path) -> None:
+    file = tmp_path / "empty.gltf"
+    file.write_text(json.dumps({"asset": {"version": "2.0"}, **doc}))
+    scene = xformtree.load(file)
+    assert scene.paths() == [] and scene.world().shape == (0, 4, 4)
