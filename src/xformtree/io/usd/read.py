@@ -61,6 +61,7 @@ from ..gcpause import gc_paused
 from .diagnostics import diagnostics, finding_of, layer_finding, tf_error
 from .dynamic import UsdDynamic, projective_mask, projective_text
 from .frames import UsdFrame, UsdPrimMeshSource
+from .instance_meshes import PrototypeMeshSource, drawn_by_instancers
 from .instancers import Instances, add_instances
 from .layers import StageLayers, read_layers
 from .layout import from_gf
@@ -88,6 +89,7 @@ class UsdScene(Scene):
     _types: list[str]
     _resets: NDArray[np.bool_]
     _instances: Instances
+    _usd_dynamic: UsdDynamic
     _xformable: NDArray[np.bool_]
     _is_mesh: NDArray[np.bool_]
     _sampled: NDArray[np.bool_] | None = None
@@ -97,11 +99,18 @@ class UsdScene(Scene):
         if self._frames is None:
             parents = self.parents.tolist()
             is_mesh = self._is_mesh.tolist()
+            groups = self._instances.groups
+            hidden = drawn_by_instancers(self._paths, [(g, self._prims[g]) for g, _ in groups])
+            sources: dict[str, PrototypeMeshSource] = {}
             frames: list[Frame] = []
             for i, path in enumerate(self._paths):
                 prim = self._prims[i]
                 if prim is None:  # a PointInstancer instance
-                    frames.append(self._instance_frame(i, path, parents[i]))
+                    proto = self._instances.prototype[i]
+                    if proto not in sources:
+                        sources[proto] = PrototypeMeshSource(self, proto)
+                    mesh = None if i in hidden else sources[proto]
+                    frames.append(self._instance_frame(i, path, parents[i], proto, mesh))
                     continue
                 instance_of = None
                 if prim.IsInstance():
@@ -114,7 +123,9 @@ class UsdScene(Scene):
                         path,
                         parents[i],
                         self._types[i],
-                        mesh=UsdPrimMeshSource(self, i, path) if is_mesh[i] else None,
+                        mesh=UsdPrimMeshSource(self, i, path)
+                        if is_mesh[i] and i not in hidden
+                        else None,
                         instance_of=instance_of,
                         form="usd",
                     )
@@ -122,13 +133,15 @@ class UsdScene(Scene):
             self._frames = frames
         return self._frames
 
-    def _instance_frame(self, i: int, path: str, parent: int) -> Frame:
-        proto = self._instances.prototype[i]
+    def _instance_frame(
+        self, i: int, path: str, parent: int, proto: str, mesh: PrototypeMeshSource | None
+    ) -> Frame:
         return Frame(
             path,
             path.rsplit("/", 1)[-1],
             parent,
             ops=[Op("matrix", self._static[i].copy())],
+            mesh=mesh,
             form="usd-instance",
             note=f"a PointInstancer instance of {proto}: T(position)·R(orientation)·S(scale)"
             "·(the prototype's local), as USD computes it",
@@ -160,7 +173,8 @@ class UsdScene(Scene):
         out: dict[int, str] = {}
         for i in bad.tolist():
             if self._prims[i] is None:
-                out[i] = "PointInstancer instance matrix is not finite"
+                why = self._usd_dynamic.instance_errors.get(int(self.parents[i]))
+                out[i] = why or "PointInstancer instance matrix is not finite"
                 continue
             with diagnostics(self.source or "", self._paths[i]):
                 err = _bad_local_error(
@@ -426,6 +440,9 @@ def _scene_of(stage: Any, file: str, warnings: list[str], layers: StageLayers) -
         file, paths, parents, prims, types, local, resets
     )
     up, mpu, found = _stage_metadata(stage, file)
+    for path, reason in instances.failed:
+        text = f"{reason} at the default time: no instance frames (USD computes none)"
+        found.append(Finding("bad-point-instancer", text, path, file))
     for i in np.flatnonzero(projective_mask(local)).tolist():
         found.append(Finding("projective-matrix", projective_text(local[i]), paths[i], file))
     seen: set[str] = set()
@@ -449,7 +466,7 @@ def _scene_of(stage: Any, file: str, warnings: list[str], layers: StageLayers) -
         source=file,
         findings=findings,
         compose_parents=compose,
-        dynamic=UsdDynamic(file, stage, paths, prims, is_xformable, instances),
+        dynamic=(dynamic := UsdDynamic(file, stage, paths, prims, is_xformable, instances)),
         projective=np.ones(len(paths), dtype=bool),  # XformCache's locals, checked here
     )
     scene.stage = stage
@@ -463,6 +480,7 @@ def _scene_of(stage: Any, file: str, warnings: list[str], layers: StageLayers) -
     )
     scene._prims = prims
     scene._instances = instances
+    scene._usd_dynamic = dynamic
     scene._types = types
     scene._resets = reset
     scene._xformable, scene._is_mesh = is_xformable, is_mesh
