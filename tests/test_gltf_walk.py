@@ -110,7 +110,7 @@ def test_a_deep_chain(tmp_path: Path) -> None:
     scene = xformtree.load(file)
     assert scene.nodes.tolist() == list(range(n))
     assert scene.parents.tolist() == list(range(-1, n - 1))
-    assert scene.paths()[2] == "/node_0/node_1/node_2"
+    assert scene.path(2) == "/node_0/node_1/node_2"  # not paths(): O(depth²) characters
     np.testing.assert_allclose(scene.world()[:, :3, 3], np.cumsum(t, axis=0), atol=1e-9)
 
 
