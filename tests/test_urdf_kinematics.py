@@ -204,3 +204,44 @@ def test_link_poses_across_blocks_match_hand_chain():
     for k in [0, kinematics.BLOCK - 1, kinematics.BLOCK, 2 * kinematics.BLOCK + 1, n - 1]:
         cfg = dict(zip(model.joint_names, q[k].tolist(), strict=True))
         np.testing.assert_allclose(got[k], hand.world("tool0", cfg), atol=1e-9, err_msg=str(k))
+
+
+_OBLIQUE = """<robot name="oblique">
+  <link name="base"/><link name="a"/><link name="b"/><link name="c"/><link name="d"/>
+  <link name="e"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="a"/>
+    <origin xyz="0.1 -0.2 0.3" rpy="0.3 -0.7 1.1"/><axis xyz="1 2 -2"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="prismatic"><parent link="a"/><child link="b"/>
+    <origin xyz="0 0.5 0" rpy="0 1.5707963267948966 0"/><axis xyz="0.6 0 0.8"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="j3" type="continuous"><parent link="b"/><child link="c"/>
+    <origin xyz="0.2 0 0"/><axis xyz="0 0 -1"/></joint>
+  <joint name="fixed" type="fixed"><parent link="c"/><child link="d"/>
+    <origin xyz="0 0 0.25" rpy="3.141592653589793 0 0.5"/></joint>
+  <joint name="m" type="revolute"><parent link="d"/><child link="e"/>
+    <origin rpy="0 0 -0.4"/><axis xyz="0 1 1"/><mimic joint="j1" multiplier="-1.5" offset="0.2"/>
+    <limit lower="-9" upper="9" effort="1" velocity="1"/></joint>
+</robot>
+"""
+
+
+@pytest.mark.parametrize("n", [1, 5, 3 * 4096 + 11])
+def test_oblique_axes_prismatic_mimic_match_hand_chain(tmp_path, n):
+    """Axes off the coordinate axes, an oblique prismatic joint, rpy origins and a mimic
+    with multiplier and offset; q itself is left untouched."""
+    path = tmp_path / "oblique.urdf"
+    path.write_text(_OBLIQUE)
+    model = KinematicModel(load_robot(path))
+    assert model.joint_names == ["j1", "j2", "j3"]
+    rng = np.random.default_rng(9)
+    q = rng.uniform([-3, -1, -10], [3, 1, 10], (n, 3))
+    q[0] = 0.0
+    before = q.copy()
+    hand = HandChain(path)
+    for link in model.links:
+        got = link_poses(model, link, q)
+        assert np.array_equal(q, before)
+        for k in sorted({0, n // 2, n - 1}):
+            cfg = dict(zip(model.joint_names, q[k].tolist(), strict=True))
+            np.testing.assert_allclose(got[k], hand.world(link, cfg), atol=1e-12, err_msg=link)

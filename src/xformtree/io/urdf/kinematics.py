@@ -284,10 +284,11 @@ def link_poses(model: KinematicModel, link: str, q: ArrayLike, *, degrees: bool 
     in ``model.joint_names`` order; radians and meters, or degrees for revolute and
     continuous joints with ``degrees=True``).
 
-    The pose is carried as a rotation R (N, 3, 3) and a translation t (N, 3): a constant
-    factor C updates ``t += R·C_t, R = R·C_R``; a rotation by q about k is
-    ``R = R + sin q·(R·K) + (1 − cos q)·(R·K²)`` (R·K and R·K² are two (3N, 3) × (3, 3)
-    products), or, about a coordinate axis ±e_k, a mix of the two other columns of R
+    The pose is carried as a rotation R and a translation t, entry by entry (each an (N,)
+    array, or a constant while it is the same for every configuration, see
+    :mod:`~xformtree.io.urdf.entries`): a constant factor C updates ``t += R·C_t,
+    R = R·C_R``; a rotation by q about k is ``R = R + sin q·(R·K) + (1 − cos q)·(R·K²)``,
+    or, about a coordinate axis ±e_k, a mix of the two other columns of R
     (``R_a' = cos q·R_a + sin q·R_b``, ``R_b' = cos q·R_b − sin q·R_a``); a translation by
     q·a is ``t += q·(R·a)``.
     """
@@ -300,67 +301,13 @@ def link_poses(model: KinematicModel, link: str, q: ArrayLike, *, degrees: bool 
         )
     if degrees:
         qv = model.to_radians(qv, True)
+    from .entries import block_poses
+
     steps = model._chain(model.index(link))
     n = len(qv)
     if n <= BLOCK:
-        return _poses(steps, qv)
+        return block_poses(steps, qv)
     out = np.empty((n, 4, 4))
     for start in range(0, n, BLOCK):  # blocks keep the temporaries in cache
-        out[start : start + BLOCK] = _poses(steps, qv[start : start + BLOCK])
-    return out
-
-
-def _poses(steps: list[_Step], qv: Array) -> Array:
-    """(n, 4, 4) poses of one block of configurations along ``steps``."""
-    n = len(qv)
-    rot: Array | None = None  # None: the identity so far (the leading constant)
-    t = np.zeros((n, 3))
-    first = steps[0].const
-    assert first is not None
-    rot_c, t_c = first[:3, :3], first[:3, 3]
-    for step in steps[1:]:
-        if step.kind == 0:
-            assert step.const is not None
-            c = step.const
-            if rot is None:
-                t_c, rot_c = t_c + rot_c @ c[:3, 3], rot_c @ c[:3, :3]
-            else:
-                t += rot @ c[:3, 3]
-                rot = (rot.reshape(-1, 3) @ c[:3, :3]).reshape(n, 3, 3)
-            continue
-        value = qv[:, step.col]
-        if step.mult != 1.0 or step.offset != 0.0:
-            value = step.mult * value + step.offset
-        if rot is None:  # materialize the constant so far
-            rot = np.broadcast_to(rot_c, (n, 3, 3)).copy()
-            t += t_c
-        if step.kind == 2:
-            t += value[:, None] * (rot @ step.axis)
-            continue
-        assert step.k is not None and step.k2 is not None
-        s1, c1 = np.sin(value), np.cos(value)
-        if step.pair is not None:  # axis ±e_k: R·R_k(q) mixes two columns of R
-            a, b = step.pair
-            ra, rb = rot[:, :, a].copy(), rot[:, :, b]
-            s1 = s1 * step.sign
-            rot[:, :, a] = c1[:, None] * ra + s1[:, None] * rb
-            rot[:, :, b] = c1[:, None] * rb - s1[:, None] * ra
-            continue
-        flat = rot.reshape(-1, 3)
-        rk = (flat @ step.k).reshape(n, 3, 3)
-        rk2 = (flat @ step.k2).reshape(n, 3, 3)
-        s = s1[:, None, None]
-        vc = (1.0 - c1)[:, None, None]
-        rk *= s
-        rk2 *= vc
-        rot += rk
-        rot += rk2
-    out = np.zeros((n, 4, 4))
-    if rot is None:
-        out[:, :3, :3] = rot_c
-        out[:, :3, 3] = t_c
-    else:
-        out[:, :3, :3] = rot
-        out[:, :3, 3] = t
-    out[:, 3, 3] = 1.0
+        out[start : start + BLOCK] = block_poses(steps, qv[start : start + BLOCK])
     return out
