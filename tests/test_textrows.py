@@ -201,3 +201,73 @@ def test_roundtrip_any_layout(rows, seps, fill, crlf, chunk_bytes):
     assert err is None
     np.testing.assert_array_equal(values, np.array(rows, dtype=float).reshape(-1, 3))
     assert lines == expected_lines
+
+
+def _tokens(rng, n: int, json: bool) -> list[str]:
+    """Decimal tokens of every length: long mantissas, integers of more than 64 bits,
+    exponents; ``json``: as JSON writes numbers (no '+', no leading zeros, digits on both
+    sides of a point), else anything the row grammar allows."""
+    out = []
+    for _ in range(n):
+        digits = "".join(rng.choice(list("0123456789"), rng.integers(1, 40)))
+        if json:
+            digits = digits.lstrip("0") or "0"
+        kind = rng.integers(6)
+        cut = int(rng.integers(1, len(digits) + 1)) if json else int(rng.integers(len(digits)))
+        if kind == 0 or (json and cut == len(digits)):
+            tok = digits
+        elif kind in (1, 2):
+            tok = digits[:cut] + "." + digits[cut:]
+        else:
+            tok = digits[:cut] + "." + digits[cut:] + rng.choice(["e", "E"])
+            tok += rng.choice(["", "+", "-"]) + str(int(rng.integers(0, 330)))
+        if json and digits == "0":  # no integer -0 (JSON reads it as 0)
+            tok = "0.5e-3" if kind else "7"
+        out.append(rng.choice(["", "-"] if json else ["", "-", "+"]) + tok)
+    return out
+
+
+EDGES = ["-0.0", "-0e3", "0.1", "5e-324", "1.7976931348623157e308", "2e-400", "0", "-1"]
+EDGES += ["9007199254740993", "18446744073709551617", "123456789012345678901234567890"]
+EDGES += ["0.1000000000000000055511151231257827", "2.2250738585072011e-308", "1E22"]
+
+
+@pytest.mark.parametrize("json", [True, False], ids=["json-numbers", "any-numbers"])
+@pytest.mark.parametrize("sep", [" ", ",", ", "])
+def test_block_numbers_are_read_as_float_reads_them(sep, json):
+    """Each number bit for bit as Python's float() reads it (correct rounding), whatever
+    path reads the block (JSON-style numbers take the orjson one)."""
+    rng = np.random.default_rng(3)
+    toks = [t for t in _tokens(rng, 30_000, json) + EDGES if np.isfinite(float(t))]
+    toks = toks[: len(toks) // 4 * 4]
+    want = np.array([float(t) for t in toks]).reshape(-1, 4)
+    rows = [sep.join(toks[i : i + 4]) for i in range(0, len(toks), 4)]
+    edges = "\n".join(rows[-3:])  # JSON numbers only, no final newline
+    for block, n, plain in [("\n".join(rows) + "\n", len(rows), json), (edges, 3, True)]:
+        chunk, err = parse_rows(block, 4)
+        assert err is None
+        assert chunk.values.tobytes() == want[-n:].tobytes()
+        fast = textrows._parse_json(block.encode(), 4)
+        assert (fast is not None) == plain
+        if plain:
+            assert fast.tobytes() == want[-n:].tobytes()
+    # the sign of zero, which JSON integers lose, is kept
+    chunk, err = parse_rows("-0 1\n2 3\n", 2)
+    assert err is None and np.signbit(chunk.values[0, 0])
+
+
+@pytest.mark.parametrize(
+    "text, line, message",
+    [
+        ("1 2 3\n4\n5 6\n", 1, "expected 2 numbers, got 3"),  # the right total, ragged rows
+        ("1 2\n3\n4 5 6\n", 2, "expected 2 numbers, got 1"),
+        ("1,2\n3,4,5\n6\n", 2, "expected 2 numbers, got 3"),
+        ("1 2\n3  4\n5 true\n", 3, "'true' is not a number"),
+        ("1 2\n\n3 4\n5 6 7\n", 4, "expected 2 numbers, got 3"),
+    ],
+)
+def test_ragged_blocks_are_caught(text, line, message):
+    assert textrows._parse_json(text.encode(), 2) is None
+    chunk, err = parse_rows(text, 2)
+    assert err is not None and err.line == line and err.message == message
+    assert len(chunk) == line - 1 - ("\n\n" in text)

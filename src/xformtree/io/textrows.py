@@ -7,8 +7,12 @@ skipped. Line numbers are 1-based and count every line, skipped ones included.
 Streaming: :func:`iter_row_chunks` reads whatever the source has available (up to
 ``chunk_bytes``), parses the complete lines of that read as one ``(n, width)`` float64
 array and yields it, so output can start before the input ends and a million rows never
-become a million Python objects. The fast path is numpy's C parser (``np.loadtxt``); when
-it fails, the block is re-scanned line by line to find the first bad line. The rows before
+become a million Python objects. The fast path reads a block of plain rows (one space or
+one comma between numbers, nothing else) as one JSON array with orjson (a correctly
+rounded parser several times faster than ``strtod`` on full-precision numbers), checking
+the row widths on the bytes; anything else (comments, blank lines, tabs, runs of spaces,
+``inf``, ``.5``) goes to numpy's C parser (``np.loadtxt``); when that fails too, the block
+is re-scanned line by line to find the first bad line. The rows before
 a bad line are yielded first, then :class:`~xformtree.errors.XformtreeError` is raised
 with ``file``/``line`` set, so a caller writes every good row before it reports the error.
 """
@@ -149,8 +153,61 @@ def _describe_width(width: int, columns: Sequence[str] | None) -> str:
     return what
 
 
+# The bytes of plain rows; ``_NUMERIC`` deletes them (what is left is not plain).
+_NUMERIC = b"0123456789+-.eE, \r\n"
+_TO_JSON = bytes.maketrans(b"\n", b",")  # comma-separated rows: lines become one array
+_TO_JSON_SPACES = bytes.maketrans(b"\n ", b",,")
+_NEGATIVE_ZERO = re.compile(rb"(?<![eE])-0(?=[, \r\]])")  # the integer -0 (not 1e-0)
+
+
+def _parse_json(raw: bytes, width: int) -> np.ndarray | None:
+    """Plain rows as one orjson array; None when the block is not plain rows of ``width``
+    numbers (JSON numbers are a subset of the row grammar, so None means "look closer").
+
+    Separators are one space, or commas (spaces around them allowed) when the block has
+    any; the bytes allowed leave no room for a non-number JSON value. ``-0`` is sent on
+    (JSON reads it as the integer 0, losing the sign).
+    """
+    if not raw or raw.translate(None, _NUMERIC):
+        return None
+    import orjson
+
+    body = raw[:-1] if raw.endswith(b"\n") else raw
+    comma = b"," in body
+    doc = b"[" + body.translate(_TO_JSON if comma else _TO_JSON_SPACES) + b"]"
+    if b"-0" in doc and _NEGATIVE_ZERO.search(doc):
+        return None
+    try:
+        values = orjson.loads(doc)
+    except orjson.JSONDecodeError:
+        return None
+    data = np.frombuffer(body, dtype=np.uint8)
+    ends = np.flatnonzero(data == 10)  # the newlines between rows
+    n = len(ends) + 1
+    if len(values) != n * width:
+        return None
+    if width > 1:  # width - 1 separators on every line: between each row's last two ends
+        seps = np.flatnonzero(data == (44 if comma else 32))
+        if len(seps) != n * (width - 1):
+            return None
+        seps = seps.reshape(n, width - 1)
+        if not ((seps[:-1, -1] < ends).all() and (seps[1:, 0] > ends).all()):
+            return None
+    try:
+        return np.fromiter(values, dtype=np.float64, count=n * width).reshape(n, width)
+    except (TypeError, ValueError, OverflowError):
+        return None
+
+
 def _parse_fast(text: str, width: int) -> np.ndarray | None:
-    """``np.loadtxt`` on the whole block; None when anything is off (then scan slowly)."""
+    """The whole block at once (plain rows by orjson, others by ``np.loadtxt``); None when
+    anything is off (then scan slowly)."""
+    try:
+        arr = _parse_json(text.encode("ascii"), width)
+    except UnicodeEncodeError:
+        arr = None
+    if arr is not None:
+        return arr
     if "," in text:
         if _EMPTY_FIELD.search(text):
             return None
