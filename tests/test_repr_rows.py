@@ -91,3 +91,36 @@ def test_one_link_stream_numbers_are_shortest_reprs(form, usd):
         cfg = {"elbow": np.radians(deg[k, 0]), "shoulder_pan": np.radians(deg[k, 1])}
         want = hand.world("tool0", cfg)
         np.testing.assert_allclose(got[k], (want.T if usd else want).ravel(), atol=1e-9)
+
+
+@pytest.mark.parametrize("usd", [False, True], ids=["rows", "usd-layout"])
+@pytest.mark.parametrize("links", [["tool0"], ["tool0", "finger_right"]])
+def test_json_lines_are_what_json_dumps_writes(usd, links):
+    """Every line re-dumped by json.dumps from its own parse is the same bytes (numbers as
+    repr writes them, ", " and ": " separators), with rows holding values written with an
+    exponent first, last and in between, and the matrices against the hand chain."""
+    from test_urdf_cli import ARM, HandChain, xft
+
+    rng = np.random.default_rng(5)
+    deg = rng.uniform(-100, 100, (3000, 2))
+    deg[[0, 1, 1500, 2998, 2999]] = 0.0  # axis-aligned: tiny values (exponents) in the pose
+    lines = ["elbow shoulder_pan", *(f"{a!r} {b!r}" for a, b in deg.tolist())]
+    args = ["--usd-layout"] if usd else []
+    res = xft("world", ARM, *links, "--joints-stream", "--format", "json", *args,
+              stdin="\n".join(lines) + "\n")  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    out = res.stdout.splitlines()
+    assert len(out) == 3000 * len(links)
+    docs = [json.loads(r) for r in out]
+    assert [json.dumps(d) for d in docs] == out
+    assert [d["row"] for d in docs] == [k // len(links) + 1 for k in range(len(out))]
+    order = [d["path"].rsplit("/", 1)[-1] for d in docs[: len(links)]]  # the tree's order
+    assert sorted(order) == sorted(links)
+    hand = HandChain(ARM)
+    for k in [0, 1, 2, 1500, 2999]:
+        cfg = {"elbow": np.radians(deg[k, 0]), "shoulder_pan": np.radians(deg[k, 1])}
+        for j, link in enumerate(order):
+            doc = docs[k * len(links) + j]
+            assert doc["path"].endswith("/" + link)
+            want = hand.world(link, cfg)
+            np.testing.assert_allclose(doc["matrix"], want.T if usd else want, atol=1e-9)

@@ -4,9 +4,12 @@ Input: a header line of joint names (spaces or commas), then one row of values p
 configuration (degrees for revolute and continuous joints unless ``--radians``, meters
 for prismatic ones); joints not in the header are 0. Output, per row and link: csv
 ``path,m00..m33`` (full precision), text (``path`` then the 16 numbers, rounded), or JSON
-Lines ``{"row": N, "path": …, "matrix": [[…] × 4]}``. Chunks of rows are converted with
-one :func:`~xformtree.io.urdf.kinematics.link_poses` call per link and formatted with one
-%-format per chunk, so a million rows make no million Python objects.
+Lines ``{"row": N, "path": …, "matrix": [[…] × 4]}``. Chunks of rows (a read of up to a
+few MB of stdin, parsed at once by :func:`~xformtree.io.textrows.iter_row_chunks`) are
+converted with one :func:`~xformtree.io.urdf.kinematics.link_poses` call per link and
+formatted a chunk at a time (csv and JSON: the digits of one orjson call, see
+:func:`~xformtree_cli.render.format.exact_json`; text: one %-format), then written as
+bytes to stdout's binary layer: no Python loop per row.
 """
 
 from __future__ import annotations
@@ -71,21 +74,30 @@ def _source() -> tuple[list[str], int, Any]:
             raise XformtreeError("no header line of joint names", file=_STDIN, line=line)
 
 
-def _template(fmt: str, path: str, usd_layout: bool) -> str:
-    """One row's output for one link. Text: a ``%s`` slot per number (rounded) of the rows
+def _binary_stdout() -> Any:
+    """stdout's bytes layer (the text layer flushed first), or an adapter onto the text
+    layer when there is none (a captured stdout)."""
+    out = sys.stdout
+    out.flush()
+    buffer = getattr(out, "buffer", None)
+    if buffer is not None:
+        return buffer
+
+    class _Text:
+        def write(self, data: bytes) -> None:
+            out.write(data.decode())
+
+        def flush(self) -> None:
+            out.flush()
+
+    return _Text()
+
+
+def _template(path: str, usd_layout: bool) -> str:
+    """One row's text output for one link: a ``%s`` slot per number (rounded) of the rows
     above the affine row 0 0 0 1, which is written as text (in USD's layout, where it is
-    the last column, all 16 entries are slots). csv: one ``%s`` for those numbers joined
-    (:func:`~xformtree_cli.render.format.repr_rows`); json: a ``%d`` row number and one
-    ``%s`` per matrix row written so."""
+    the last column, all 16 entries are slots)."""
     esc = path.replace("%", "%%")  # a literal in the template
-    if fmt == "csv":
-        return esc + ",%s" + ("" if usd_layout else _AFFINE_ROW) + "\n"
-    if fmt == "json":
-        rows = ["[%s]"] * 4
-        if not usd_layout:
-            rows[3] = "[0.0, 0.0, 0.0, 1.0]"
-        head = '{"row": %d, "path": ' + _format.json_document(path)[:-1].replace("%", "%%")
-        return head + ', "matrix": [' + ", ".join(rows) + "]}\n"
     tail = "" if usd_layout else " 0 0 0 1"
     return esc + "  " + " ".join(["%s"] * (16 if usd_layout else 12)) + tail + "\n"
 
@@ -117,10 +129,11 @@ def stream_poses(
     if len(set(cols)) != len(cols):
         raise XformtreeError("a joint is named twice in the header", file=_STDIN, line=header_line)
     degrees, strict = not robot_opts["radians"], robot_opts["strict"]
-    templates = [_template(fmt, p, usd_layout) for p in links]
-    out = sys.stdout
+    templates = [_template(p, usd_layout) for p in links]
+    out = _binary_stdout()
     if fmt == "csv":
-        out.write(_format.csv_header(["path", *[f"m{i}{j}" for i in range(4) for j in range(4)]]))
+        head = _format.csv_header(["path", *[f"m{i}{j}" for i in range(4) for j in range(4)]])
+        out.write(head.encode())
     warned: set[str] = set()
     row0 = 0
     try:
@@ -133,6 +146,7 @@ def stream_poses(
                 if strict:
                     good = _emit(model, links, templates, q[:row], fmt, precision, usd_layout, row0)
                     out.write(good)
+                    out.flush()
                     raise XformtreeError(
                         f"joint {joint}: value outside its limits",
                         file=_STDIN,
@@ -160,33 +174,59 @@ def _emit(
     precision: int,
     usd_layout: bool,
     row0: int,
-) -> str:
+) -> bytes:
+    """The output lines of the configurations ``q`` (rows ``row0 + 1`` on), as bytes."""
     from xformtree.io.urdf.kinematics import link_poses
 
-    n = len(q)
+    n, k = len(q), len(links)
     if n == 0:
-        return ""
+        return b""
     poses = np.stack([link_poses(model, p, q) for p in links], axis=1)  # (n, k, 4, 4)
     if usd_layout:
         poses = np.swapaxes(poses, -1, -2)
     width = 16 if usd_layout else 12
-    flat = poses.reshape(n, len(links), 16)[:, :, :width] + 0.0
-    template = "".join(templates)
+    flat = poses.reshape(n, k, 16)[:, :, :width]
     if fmt == "text":
         tokens = _format.text_rows(flat.reshape(-1, width), precision).split()
-        return (template * n) % tuple(tokens)
+        return ((("".join(templates)) * n) % tuple(tokens)).encode()
+    if fmt == "json":
+        return _json_lines(flat.reshape(n * k, width // 4, 4), links, usd_layout, row0)
+    suffix = b"" if usd_layout else _AFFINE_ROW.encode()
+    if k == 1:  # one link: the block's rows are the lines
+        return _format.csv_lines(flat.reshape(n, width), (links[0] + ",").encode(), suffix)
+    lines = _format.csv_lines(flat.reshape(n * k, width), b"", suffix).splitlines(keepends=True)
+    return _interleave(n, [(p + ",").encode() for p in links], lines)
+
+
+def _interleave(n: int, heads: list[bytes], lines: list[bytes]) -> bytes:
+    """Row by row, link by link: the link's head, then its line (no loop per row)."""
+    pieces = np.empty((n, len(heads), 2), dtype=object)
+    pieces[:, :, 0] = np.array(heads, dtype=object)[None, :]
+    pieces[:, :, 1] = np.array(lines, dtype=object).reshape(n, len(heads))
+    return b"".join(pieces.ravel().tolist())
+
+
+def _json_lines(mats: np.ndarray, links: list[str], usd_layout: bool, row0: int) -> bytes:
+    """One JSON object a (row, link): ``{"row": N, "path": P, "matrix": [[…], …]}``, the
+    numbers as ``repr`` writes them, ", " between items (as ``json.dumps`` writes)."""
     k = len(links)
-    if fmt == "json":  # the row number, then the link's matrix rows, per (row, link)
-        m = width // 4
-        values = np.empty((n, k, m + 1), dtype=object)
-        values[:, :, 0] = np.arange(row0 + 1, row0 + n + 1)[:, None]
-        rows = _format.repr_rows(flat.reshape(-1, 4), ", ")
-        values[:, :, 1:] = np.array(rows, dtype=object).reshape(n, k, m)
-        return (template * n) % tuple(values.ravel().tolist())
-    if k == 1:  # one link: no template, its lines are the block's rows
-        suffix = "" if usd_layout else _AFFINE_ROW
-        return _format.csv_block(flat.reshape(n, width), links[0] + ",", suffix)
-    return (template * n) % tuple(_format.repr_rows(flat.reshape(-1, width)))
+    n = len(mats) // k
+    text = _format.exact_json(mats)[1:-3]  # [[a,b,c,d],[…],…]],[[…],…,[…: a matrix a line
+    end = b"]" + (b"" if usd_layout else b",[0.0,0.0,0.0,1.0]") + b"]"
+    lines = (text.replace(b"]],[[", end + b"\n[[") + end).replace(b",", b", ")
+    import orjson
+
+    numbers = orjson.dumps(np.arange(row0 + 1, row0 + n + 1), option=orjson.OPT_SERIALIZE_NUMPY)
+    numbers = numbers[1:-1].split(b",")
+    pieces = np.empty((n, k, 4), dtype=object)
+    pieces[:, :, 0] = np.array(numbers, dtype=object)[:, None]
+    heads = [
+        (', "path": ' + _format.json_document(p)[:-1] + ', "matrix": ').encode() for p in links
+    ]
+    pieces[:, :, 1] = np.array(heads, dtype=object)[None, :]
+    pieces[:, :, 2] = np.array(lines.split(b"\n"), dtype=object).reshape(n, k)
+    pieces[:, :, 3] = b'}\n{"row": '
+    return b'{"row": ' + b"".join(pieces.ravel().tolist())[: -len(b'{"row": ')]
 
 
 def _path_scene(model: Any) -> Any:

@@ -22,8 +22,10 @@ import numpy as np
 
 __all__ = [
     "BIG",
+    "exact_json",
     "csv_block",
     "csv_header",
+    "csv_lines",
     "csv_rows",
     "format_number",
     "json_document",
@@ -188,22 +190,44 @@ def repr_rows(values: np.ndarray, sep: str = ",") -> list[str]:
     return rows
 
 
-def csv_block(values: np.ndarray, prefix: str = "", suffix: str = "") -> str:
-    """Rows ``(n, w)`` as lines ``prefix`` + the row's numbers (``repr``, comma-separated)
-    + ``suffix``: with no value ``repr`` writes with an exponent, orjson's text of the
-    whole block with its brackets replaced, else :func:`repr_rows` joined."""
+def exact_json(values: np.ndarray) -> bytes:
+    """``values`` (n, …) as one compact JSON array (no spaces, -0.0 as 0.0) whose numbers
+    are written as ``repr`` writes them: orjson's text of the runs of rows that hold no
+    value ``repr`` writes with an exponent, and ``repr`` for the rows that do (rare: they
+    cost a Python call each)."""
     import orjson
 
     v = np.ascontiguousarray(_clean(values))
+    n = v.shape[0]
+    opt = orjson.OPT_SERIALIZE_NUMPY
+    odd = _odd(v).reshape(n, -1).any(axis=1) if v.size else np.zeros(n, dtype=bool)
+    if not odd.any():
+        return orjson.dumps(v, option=opt)
+    parts, start = [], 0
+    for i in [*np.flatnonzero(odd).tolist(), n]:
+        if i > start:
+            parts.append(orjson.dumps(v[start:i], option=opt)[1:-1])
+        if i < n:
+            parts.append(repr(v[i].tolist()).replace(" ", "").encode())
+        start = i + 1
+    return b"[" + b",".join(parts) + b"]"
+
+
+def csv_lines(values: np.ndarray, prefix: bytes = b"", suffix: bytes = b"") -> bytes:
+    """Rows ``(n, w)`` as lines ``prefix`` + the row's numbers (``repr``, comma-separated)
+    + ``suffix`` + newline, as bytes: :func:`exact_json` with its row brackets replaced."""
+    v = np.asarray(values)
     if v.shape[0] == 0:
-        return ""
+        return b""
     if v.ndim != 2 or v.shape[1] == 0:
         raise ValueError(f"expected rows (n, w) with w > 0, got {v.shape}")
-    joint = suffix + "\n" + prefix
-    if _odd(v).any():
-        return prefix + joint.join(repr_rows(v)) + suffix + "\n"
-    text = orjson.dumps(v, option=orjson.OPT_SERIALIZE_NUMPY)[2:-2].decode()
-    return prefix + text.replace("],[", joint) + suffix + "\n"
+    text = exact_json(v)[2:-2].replace(b"],[", suffix + b"\n" + prefix)
+    return prefix + text + suffix + b"\n"
+
+
+def csv_block(values: np.ndarray, prefix: str = "", suffix: str = "") -> str:
+    """:func:`csv_lines` as text."""
+    return csv_lines(values, prefix.encode(), suffix.encode()).decode()
 
 
 def repr_tokens(values: np.ndarray) -> list[str]:
