@@ -221,7 +221,12 @@ def csv_lines(values: np.ndarray, prefix: bytes = b"", suffix: bytes = b"") -> b
         return b""
     if v.ndim != 2 or v.shape[1] == 0:
         raise ValueError(f"expected rows (n, w) with w > 0, got {v.shape}")
-    text = exact_json(v)[2:-2].replace(b"],[", suffix + b"\n" + prefix)
+    rows = exact_json(v)[2:-2]  # a,b],[c,d
+    if prefix.endswith(b","):  # the comma after each ']' ends the next line's prefix
+        # (replacing one byte runs on memchr: several times faster than replacing "],[")
+        text = rows.replace(b"]", suffix + b"\n" + prefix[:-1]).replace(b"[", b"")
+    else:
+        text = rows.replace(b"],[", suffix + b"\n" + prefix)
     return prefix + text + suffix + b"\n"
 
 

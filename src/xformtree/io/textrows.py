@@ -56,7 +56,7 @@ class RowChunk:
     digits the given rows were written with, again only when asked.
     """
 
-    __slots__ = ("values", "first_line", "_text", "_lines", "_dense")
+    __slots__ = ("values", "first_line", "_given", "_raw", "_lines", "_dense")
 
     def __init__(
         self,
@@ -66,12 +66,20 @@ class RowChunk:
         text: str | None = None,
         lines: np.ndarray | None = None,
         dense: bool | None = None,
+        raw: bytes | None = None,
     ) -> None:
         self.values = values
         self.first_line = first_line
-        self._text = text
+        self._given = text
+        self._raw = raw  # the block as UTF-8 bytes, decoded into text only when asked
         self._lines = lines
-        self._dense = text is None if dense is None else dense
+        self._dense = (text is None and raw is None) if dense is None else dense
+
+    @property
+    def _text(self) -> str | None:
+        if self._given is None and self._raw is not None:
+            self._given = self._raw.decode("utf-8", errors="replace")
+        return self._given
 
     def __len__(self) -> int:
         return int(self.values.shape[0])
@@ -87,7 +95,12 @@ class RowChunk:
     def head(self, n: int) -> RowChunk:
         """The first ``n`` rows, with the same line numbering."""
         return RowChunk(
-            self.values[:n], self.first_line, text=self._text, lines=self._lines, dense=self._dense
+            self.values[:n],
+            self.first_line,
+            text=self._given,
+            lines=self._lines,
+            dense=self._dense,
+            raw=self._raw,
         )
 
     def decimals(self, rows: Sequence[int] | np.ndarray) -> np.ndarray:
@@ -153,11 +166,22 @@ def _describe_width(width: int, columns: Sequence[str] | None) -> str:
     return what
 
 
-# The bytes of plain rows; ``_NUMERIC`` deletes them (what is left is not plain).
-_NUMERIC = b"0123456789+-.eE, \r\n"
-_TO_JSON = bytes.maketrans(b"\n", b",")  # comma-separated rows: lines become one array
-_TO_JSON_SPACES = bytes.maketrans(b"\n ", b",,")
-_NEGATIVE_ZERO = re.compile(rb"(?<![eE])-0(?=[, \r\]])")  # the integer -0 (not 1e-0)
+def _json_table(space_to_comma: bool) -> bytes:
+    """bytes.translate table: newline (and space) to comma, the bytes of plain rows kept,
+    every other byte to NUL, which no JSON text may hold outside a string (and no string
+    is left without its quotes): such a block fails to parse, it cannot read as numbers."""
+    table = bytearray(256)
+    for byte in b"0123456789+-.eE, \r":
+        table[byte] = byte
+    table[ord("\n")] = ord(",")
+    if space_to_comma:
+        table[ord(" ")] = ord(",")
+    return bytes(table)
+
+
+_TO_JSON = _json_table(False)  # comma-separated rows: lines become one array
+_TO_JSON_SPACES = _json_table(True)
+_INT_ENDS = np.frombuffer(b", \r]", dtype=np.uint8)  # what may follow a number in the text
 
 
 def _parse_json(raw: bytes, width: int) -> np.ndarray | None:
@@ -165,18 +189,15 @@ def _parse_json(raw: bytes, width: int) -> np.ndarray | None:
     numbers (JSON numbers are a subset of the row grammar, so None means "look closer").
 
     Separators are one space, or commas (spaces around them allowed) when the block has
-    any; the bytes allowed leave no room for a non-number JSON value. ``-0`` is sent on
-    (JSON reads it as the integer 0, losing the sign).
+    any. A block with an integer ``-0`` is sent on (JSON reads it as 0, losing the sign).
     """
-    if not raw or raw.translate(None, _NUMERIC):
-        return None
     import orjson
 
     body = raw[:-1] if raw.endswith(b"\n") else raw
+    if not body:
+        return None
     comma = b"," in body
     doc = b"[" + body.translate(_TO_JSON if comma else _TO_JSON_SPACES) + b"]"
-    if b"-0" in doc and _NEGATIVE_ZERO.search(doc):
-        return None
     try:
         values = orjson.loads(doc)
     except orjson.JSONDecodeError:
@@ -194,20 +215,29 @@ def _parse_json(raw: bytes, width: int) -> np.ndarray | None:
         if not ((seps[:-1, -1] < ends).all() and (seps[1:, 0] > ends).all()):
             return None
     try:
-        return np.fromiter(values, dtype=np.float64, count=n * width).reshape(n, width)
+        arr = np.fromiter(values, dtype=np.float64, count=n * width).reshape(n, width)
     except (TypeError, ValueError, OverflowError):
         return None
+    if not arr.all() and _negative_zero_integer(doc):
+        return None
+    return arr
+
+
+def _negative_zero_integer(doc: bytes) -> bool:
+    """Whether the JSON text of numbers ``doc`` holds the integer ``-0`` (not ``-0.5``,
+    ``-0e1``, ``1e-0``): a '-' then '0' then the end of the number, after no exponent."""
+    d = np.frombuffer(doc, dtype=np.uint8)
+    minus = np.flatnonzero(d == 45)
+    minus = minus[d[minus + 1] == 48]  # valid JSON: a digit follows '-', ']' ends the text
+    if not len(minus):
+        return False
+    ends = np.isin(d[minus + 2], _INT_ENDS)
+    signed = (d[minus - 1] == 101) | (d[minus - 1] == 69)  # e-0, E-0: an exponent
+    return bool((ends & ~signed).any())
 
 
 def _parse_fast(text: str, width: int) -> np.ndarray | None:
-    """The whole block at once (plain rows by orjson, others by ``np.loadtxt``); None when
-    anything is off (then scan slowly)."""
-    try:
-        arr = _parse_json(text.encode("ascii"), width)
-    except UnicodeEncodeError:
-        arr = None
-    if arr is not None:
-        return arr
+    """``np.loadtxt`` on the whole block; None when anything is off (then scan slowly)."""
     if "," in text:
         if _EMPTY_FIELD.search(text):
             return None
@@ -274,6 +304,26 @@ def parse_rows(
     the line number of the block's first line. Non-finite values (nan, inf) are errors
     unless ``allow_nonfinite``. ``columns`` names the expected fields in messages.
     """
+    raw = text.encode() if text.isascii() else None
+    return _parse_block(raw, text, width, first_line, name, columns, allow_nonfinite)
+
+
+def _parse_block(
+    raw: bytes | None,
+    text: str | None,
+    width: int,
+    first_line: int,
+    name: str,
+    columns: Sequence[str] | None,
+    allow_nonfinite: bool,
+) -> tuple[RowChunk, XformtreeError | None]:
+    """``parse_rows`` of a block given as UTF-8 bytes, as text, or both."""
+    arr = _parse_json(raw, width) if raw is not None else None
+    if arr is not None:  # plain rows: every line a row, every value finite
+        return RowChunk(arr, first_line, text=text, raw=raw, dense=True), None
+    if text is None:
+        assert raw is not None
+        text = raw.decode("utf-8", errors="replace")
     arr = _parse_fast(text, width)
     if arr is not None:
         n_lines = text.count("\n") + (0 if text.endswith("\n") else 1)
@@ -366,18 +416,10 @@ def iter_row_chunks(
             cut = buf.rfind(b"\n") + 1
             block, pending = buf[:cut], buf[cut:]
         if block:
-            text = block.decode("utf-8", errors="replace")
             if first:
-                text = text.removeprefix("\ufeff")
+                block = block.removeprefix(b"\xef\xbb\xbf")
                 first = False
-            chunk, err = parse_rows(
-                text,
-                width,
-                first_line=next_line,
-                name=name,
-                columns=columns,
-                allow_nonfinite=allow_nonfinite,
-            )
+            chunk, err = _parse_block(block, None, width, next_line, name, columns, allow_nonfinite)
             next_line += block.count(b"\n")
             if len(chunk):
                 yield chunk
