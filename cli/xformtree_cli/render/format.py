@@ -200,17 +200,19 @@ def exact_json(values: np.ndarray) -> bytes:
     v = np.ascontiguousarray(_clean(values))
     n = v.shape[0]
     opt = orjson.OPT_SERIALIZE_NUMPY
-    odd = _odd(v).reshape(n, -1).any(axis=1) if v.size else np.zeros(n, dtype=bool)
-    if not odd.any():
+    odd = np.flatnonzero(_odd(v).reshape(n, -1).any(axis=1)) if v.size else []
+    if not len(odd):
         return orjson.dumps(v, option=opt)
-    parts, start = [], 0
-    for i in [*np.flatnonzero(odd).tolist(), n]:
+    parts: list[bytes | memoryview] = [b"["]
+    start = 0
+    for i in [*odd.tolist(), n]:
         if i > start:
-            parts.append(orjson.dumps(v[start:i], option=opt)[1:-1])
+            parts += [memoryview(orjson.dumps(v[start:i], option=opt))[1:-1], b","]
         if i < n:
-            parts.append(repr(v[i].tolist()).replace(" ", "").encode())
+            parts += [repr(v[i].tolist()).replace(" ", "").encode(), b","]
         start = i + 1
-    return b"[" + b",".join(parts) + b"]"
+    parts[-1] = b"]"
+    return b"".join(parts)
 
 
 def csv_lines(values: np.ndarray, prefix: bytes = b"", suffix: bytes = b"") -> bytes:
@@ -221,13 +223,15 @@ def csv_lines(values: np.ndarray, prefix: bytes = b"", suffix: bytes = b"") -> b
         return b""
     if v.ndim != 2 or v.shape[1] == 0:
         raise ValueError(f"expected rows (n, w) with w > 0, got {v.shape}")
-    rows = exact_json(v)[2:-2]  # a,b],[c,d
-    if prefix.endswith(b","):  # the comma after each ']' ends the next line's prefix
-        # (replacing one byte runs on memchr: several times faster than replacing "],[")
-        text = rows.replace(b"]", suffix + b"\n" + prefix[:-1]).replace(b"[", b"")
-    else:
-        text = rows.replace(b"],[", suffix + b"\n" + prefix)
-    return prefix + text + suffix + b"\n"
+    doc = exact_json(v)  # [[a,b],[c,d]]
+    if not prefix.endswith(b","):
+        return prefix + doc[2:-2].replace(b"],[", suffix + b"\n" + prefix) + suffix + b"\n"
+    # Each ']' becomes the end of its line and the next line's prefix (less the comma that
+    # follows it in the text), each '[' goes: one-byte replaces run on memchr, several
+    # times faster than replacing "],[" (and no copy is made for the slices).
+    joint = suffix + b"\n" + prefix[:-1]
+    text = doc.replace(b"]", joint).replace(b"[", b"")  # a,b<joint>,c,d<joint><joint>
+    return prefix + memoryview(text)[: len(text) - 2 * len(joint) + len(suffix) + 1]
 
 
 def csv_block(values: np.ndarray, prefix: str = "", suffix: str = "") -> str:

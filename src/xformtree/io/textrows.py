@@ -193,26 +193,28 @@ def _parse_json(raw: bytes, width: int) -> np.ndarray | None:
     """
     import orjson
 
-    body = raw[:-1] if raw.endswith(b"\n") else raw
-    if not body:
+    if not raw:
         return None
-    comma = b"," in body
-    doc = b"[" + body.translate(_TO_JSON if comma else _TO_JSON_SPACES) + b"]"
+    closed = raw.endswith(b"\n")  # then the last newline's comma takes a 0 (read, dropped)
+    comma = b"," in raw
+    doc = b"[" + raw.translate(_TO_JSON if comma else _TO_JSON_SPACES) + (b"0]" if closed else b"]")
     try:
         values = orjson.loads(doc)
     except orjson.JSONDecodeError:
         return None
-    data = np.frombuffer(body, dtype=np.uint8)
-    ends = np.flatnonzero(data == 10)  # the newlines between rows
-    n = len(ends) + 1
-    if len(values) != n * width:
+    data = np.frombuffer(raw, dtype=np.uint8)
+    ends = np.flatnonzero(data == 10)  # where each row ends
+    if not closed:
+        ends = np.append(ends, len(raw))
+    n = len(ends)
+    if len(values) != n * width + closed:
         return None
-    if width > 1:  # width - 1 separators on every line: between each row's last two ends
+    if width > 1:  # width - 1 separators on every line: between the row's end and the last
         seps = np.flatnonzero(data == (44 if comma else 32))
         if len(seps) != n * (width - 1):
             return None
         seps = seps.reshape(n, width - 1)
-        if not ((seps[:-1, -1] < ends).all() and (seps[1:, 0] > ends).all()):
+        if not ((seps[:, -1] < ends).all() and (seps[1:, 0] > ends[:-1]).all()):
             return None
     try:
         arr = np.fromiter(values, dtype=np.float64, count=n * width).reshape(n, width)
