@@ -1,15 +1,21 @@
 """Forward kinematics of a 6-DoF arm (the UR5 of tests/data/urdf) for many configurations.
 
 Run: .venv/bin/python bench/urdf.py [--n 1000000] [--loop-sample 2000] [--repeat 3]
+     [--stream-runs 3]
 
 Timed, per configuration (the pose of ``tool0`` for N random configurations):
 
 - ``link_poses``        the library call on an (N, 6) array (best of ``--repeat``)
-- ``xft --joints-stream`` end to end: a header and N rows of degrees piped through
-                         ``xft world ROBOT tool0 --joints-stream`` (start-up, parsing,
-                         kinematics and output included), ``--format csv`` (full
+- ``xft --joints-stream`` end to end: a header and N rows of degrees (``%.17g``) piped
+                         through ``xft world ROBOT tool0 --joints-stream`` (start-up,
+                         parsing, kinematics and output included), ``--format csv`` (full
                          precision: Python's shortest repr of 12 numbers a row, written a
-                         block at a time) and ``--format text`` (6 decimals)
+                         block at a time), ``--format json`` and ``--format text`` (6
+                         decimals); the median of ``--stream-runs`` runs. Its parts, per
+                         row: start-up (the same command on the header alone), parsing
+                         (``iter_row_chunks`` over the rows' bytes), kinematics
+                         (``link_poses`` on those chunks) and formatting (the stream's own
+                         chunk writer less its ``link_poses``), timed in this process
 - ``matmul chain``      the floor: the stacked (N, 4, 4) factors of the chain (the joint
                          motions and the constant origins between them, prebuilt)
                          multiplied with ``np.matmul`` one after the other: what one
@@ -35,6 +41,7 @@ import sys
 import tempfile
 import time
 import warnings
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -91,18 +98,48 @@ def chain_floor(model, q, repeat):
     return t, t_blocked, len(factors)
 
 
-def stream(model, q_deg, fmt):
-    with tempfile.TemporaryDirectory() as tmp:
-        src = Path(tmp) / "rows.txt"
-        with open(src, "w") as fh:
-            fh.write(" ".join(model.joint_names) + "\n")
-            np.savetxt(fh, q_deg, fmt="%.17g")
-        xft = Path(sys.executable).with_name("xft")
+def write_rows(model, q_deg, path):
+    with open(path, "w") as fh:
+        fh.write(" ".join(model.joint_names) + "\n")
+        np.savetxt(fh, q_deg, fmt="%.17g")
+
+
+def stream(src, fmt, runs):
+    """Median wall time of ``runs`` runs of the stream on the file ``src``."""
+    xft = Path(sys.executable).with_name("xft")
+    times = []
+    for _ in range(runs):
         with open(src, "rb") as fin, open(os.devnull, "wb") as fout:
             t = time.perf_counter()
             subprocess.run([str(xft), "world", str(ROBOT), LINK, "--joints-stream",
                             "--format", fmt], stdin=fin, stdout=fout, check=True)  # fmt: skip
-            return time.perf_counter() - t
+            times.append(time.perf_counter() - t)
+    return float(np.median(times))
+
+
+def stream_parts(model, src, fmts, repeat):
+    """Seconds of the stream's parts on the rows of ``src``, in this process: parsing,
+    kinematics, and per format the chunk writer less its kinematics."""
+    import io
+
+    from xformtree.io.textrows import iter_row_chunks
+    from xformtree_cli.commands.joints_stream import _emit, _path_scene, _template
+
+    body = Path(src).read_bytes().partition(b"\n")[2]
+    width = len(model.joint_names)
+    t_parse, chunks = best(lambda: list(iter_row_chunks(io.BytesIO(body), width)), repeat)
+    qs = [model.to_radians(c.values, True) for c in chunks]
+    t_kin, _ = best(lambda: [link_poses(model, LINK, q) for q in qs], repeat)
+    path = _path_scene(model).paths()[model.index(LINK)]
+    out = {"parse": t_parse, "kinematics": t_kin}
+    template = [_template(path, False)]
+
+    def write(fmt):
+        return [_emit(model, [path], template, q, fmt, 6, False, 0) for q in qs]
+
+    for fmt in fmts:
+        out[fmt] = best(partial(write, fmt), repeat)[0] - t_kin
+    return out
 
 
 def yourdfpy_loop(q):
@@ -140,6 +177,7 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=1_000_000)
     ap.add_argument("--loop-sample", type=int, default=2000)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--stream-runs", type=int, default=3)
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     model = KinematicModel(load_robot(ROBOT))
@@ -152,8 +190,14 @@ def main() -> None:
     t_floor, t_floor_blocked, n_factors = chain_floor(model, q, args.repeat)
     q_deg = q.copy()
     q_deg[:, model.revolute] = np.degrees(q_deg[:, model.revolute])
-    t_csv = stream(model, q_deg, "csv")
-    t_text = stream(model, q_deg, "text")
+    fmts = ("csv", "json", "text")
+    with tempfile.TemporaryDirectory() as tmp:
+        src, head = Path(tmp) / "rows.txt", Path(tmp) / "header.txt"
+        write_rows(model, q_deg, src)
+        write_rows(model, q_deg[:0], head)
+        t_stream = {f: stream(src, f, args.stream_runs) for f in fmts}
+        t_start = stream(head, "csv", args.stream_runs)
+        parts = stream_parts(model, src, fmts, args.repeat)
     t_yd, ref_yd = yourdfpy_loop(q[:k])
     t_p3, ref_p3 = pytransform3d_loop(model, q[:k])
     err_yd = float(np.abs(ref_yd - poses[:k]).max())
@@ -162,8 +206,7 @@ def main() -> None:
     chain = f"matmul chain ({n_factors} factors)"
     per = {
         "link_poses": t_lib / n,
-        "xft --joints-stream csv": t_csv / n,
-        "xft --joints-stream text": t_text / n,
+        **{f"xft --joints-stream {f}": t_stream[f] / n for f in fmts},
         chain: t_floor / n,
         f"{chain} in blocks of {BLOCK}": t_floor_blocked / n,
         "yourdfpy loop": t_yd / k,
@@ -174,8 +217,13 @@ def main() -> None:
     print(f"  max |difference| vs yourdfpy {err_yd:.2e}, vs pytransform3d {err_p3:.2e}")
     print("ratios (peer / xformtree, > 1: xformtree faster; target >= 100):")
     for peer in ("yourdfpy loop", "pytransform3d loop"):
-        for ours in ("link_poses", "xft --joints-stream csv", "xft --joints-stream text"):
+        for ours in ("link_poses", *(f"xft --joints-stream {f}" for f in fmts)):
             print(f"  {peer:<20} / {ours:<26} {per[peer] / per[ours]:10.1f}x")
+    us = {k: v / n * 1e6 for k, v in {**parts, "start-up": t_start}.items()}
+    print(f"xft --joints-stream (median of {args.stream_runs} runs), us / row: start-up "
+          f"{us['start-up']:.2f}, parsing {us['parse']:.2f}, kinematics {us['kinematics']:.2f}, "
+          "formatting " + ", ".join(f"{f} {us[f]:.2f}" for f in fmts) + "; end to end "
+          + ", ".join(f"{f} {t_stream[f] / n * 1e6:.2f}" for f in fmts))  # fmt: skip
     blocked = per[f"{chain} in blocks of {BLOCK}"]
     print(f"link_poses / {chain}: {per['link_poses'] / per[chain]:.2f} (target <= 3); "
           f"/ the same in blocks: {per['link_poses'] / blocked:.2f}")  # fmt: skip

@@ -87,6 +87,9 @@ def _binary_stdout() -> Any:
         def write(self, data: bytes) -> None:
             out.write(data.decode())
 
+        def writelines(self, pieces: list[bytes]) -> None:
+            out.write(b"".join(pieces).decode())
+
         def flush(self) -> None:
             out.flush()
 
@@ -144,8 +147,9 @@ def stream_poses(
             q = model.to_radians(q, degrees)
             for joint, row in model.outside_limits(q):
                 if strict:
-                    good = _emit(model, links, templates, q[:row], fmt, precision, usd_layout, row0)
-                    out.write(good)
+                    out.writelines(
+                        _emit(model, links, templates, q[:row], fmt, precision, usd_layout, row0)
+                    )
                     out.flush()
                     raise XformtreeError(
                         f"joint {joint}: value outside its limits",
@@ -156,13 +160,18 @@ def stream_poses(
                     warned.add(joint)
                     warn(f"{_STDIN}:{chunk.line_of(row) + header_line}: joint {joint}: value "
                          "outside its limits (the first such row)")  # fmt: skip
-            out.write(_emit(model, links, templates, q, fmt, precision, usd_layout, row0))
+            out.writelines(_emit(model, links, templates, q, fmt, precision, usd_layout, row0))
             out.flush()
             row0 += n
     except XformtreeError as e:
         if e.file == _STDIN and e.line is not None and "outside its limits" not in e.message:
             raise XformtreeError(e.message, file=_STDIN, line=e.line + header_line) from None
         raise
+
+
+#: Rows formatted at a time: a chunk's text is made in pieces that stay in cache (the
+#: orjson text of 10^4 rows and its copies do not; in pieces formatting runs ~1.5x faster).
+_FORMAT_ROWS = 1024
 
 
 def _emit(
@@ -174,18 +183,36 @@ def _emit(
     precision: int,
     usd_layout: bool,
     row0: int,
-) -> bytes:
-    """The output lines of the configurations ``q`` (rows ``row0 + 1`` on), as bytes."""
+) -> list[bytes]:
+    """The output lines of the configurations ``q`` (rows ``row0 + 1`` on), in pieces."""
     from xformtree.io.urdf.kinematics import link_poses
 
     n, k = len(q), len(links)
     if n == 0:
-        return b""
+        return []
     poses = np.stack([link_poses(model, p, q) for p in links], axis=1)  # (n, k, 4, 4)
     if usd_layout:
         poses = np.swapaxes(poses, -1, -2)
     width = 16 if usd_layout else 12
     flat = poses.reshape(n, k, 16)[:, :, :width]
+    step = max(_FORMAT_ROWS // k, 1)
+    return [
+        _lines(flat[s : s + step], links, templates, fmt, precision, usd_layout, row0 + s)
+        for s in range(0, n, step)
+    ]
+
+
+def _lines(
+    flat: np.ndarray,
+    links: list[str],
+    templates: list[str],
+    fmt: str,
+    precision: int,
+    usd_layout: bool,
+    row0: int,
+) -> bytes:
+    """The output lines of the rows ``flat`` (n, links, 12 or 16 matrix entries)."""
+    n, k, width = flat.shape
     if fmt == "text":
         tokens = _format.text_rows(flat.reshape(-1, width), precision).split()
         return ((("".join(templates)) * n) % tuple(tokens)).encode()
