@@ -238,21 +238,19 @@ def _json_lines(mats: np.ndarray, links: list[str], usd_layout: bool, row0: int)
     numbers as ``repr`` writes them, ", " between items (as ``json.dumps`` writes)."""
     k = len(links)
     n = len(mats) // k
-    text = _format.exact_json(mats)[1:-3]  # [[a,b,c,d],[…],…]],[[…],…,[…: a matrix a line
-    end = b"]" + (b"" if usd_layout else b",[0.0,0.0,0.0,1.0]") + b"]"
-    lines = (text.replace(b"]],[[", end + b"\n[[") + end).replace(b",", b", ")
+    text = _format.exact_json(mats)[3:-3].replace(b",", b", ")  # a, b, c, d], [e, …]], [[…
+    end = b"]" + (b"" if usd_layout else b", [0.0, 0.0, 0.0, 1.0]") + b']}\n{"row": '
     import orjson
 
     numbers = orjson.dumps(np.arange(row0 + 1, row0 + n + 1), option=orjson.OPT_SERIALIZE_NUMPY)
-    numbers = numbers[1:-1].split(b",")
     pieces = np.empty((n, k, 4), dtype=object)
-    pieces[:, :, 0] = np.array(numbers, dtype=object)[:, None]
+    pieces[:, :, 0] = np.array(numbers[1:-1].split(b","), dtype=object)[:, None]
     heads = [
-        (', "path": ' + _format.json_document(p)[:-1] + ', "matrix": ').encode() for p in links
+        (', "path": ' + _format.json_document(p)[:-1] + ', "matrix": [[').encode() for p in links
     ]
     pieces[:, :, 1] = np.array(heads, dtype=object)[None, :]
-    pieces[:, :, 2] = np.array(lines.split(b"\n"), dtype=object).reshape(n, k)
-    pieces[:, :, 3] = b'}\n{"row": '
+    pieces[:, :, 2] = np.array(text.split(b"]], [["), dtype=object).reshape(n, k)
+    pieces[:, :, 3] = end
     return b'{"row": ' + b"".join(pieces.ravel().tolist())[: -len(b'{"row": ')]
 
 
