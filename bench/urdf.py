@@ -123,7 +123,7 @@ def stream_parts(model, src, fmts, repeat):
     import io
 
     from xformtree.io.textrows import iter_row_chunks
-    from xformtree_cli.commands.joints_stream import _emit, _path_scene, _template
+    from xformtree_cli.commands.joints_stream import _emit, _path_scene
 
     body = Path(src).read_bytes().partition(b"\n")[2]
     width = len(model.joint_names)
@@ -132,10 +132,9 @@ def stream_parts(model, src, fmts, repeat):
     t_kin, _ = best(lambda: [link_poses(model, LINK, q) for q in qs], repeat)
     path = _path_scene(model).paths()[model.index(LINK)]
     out = {"parse": t_parse, "kinematics": t_kin}
-    template = [_template(path, False)]
 
     def write(fmt):
-        return [_emit(model, [path], template, q, fmt, 6, False, 0) for q in qs]
+        return [_emit(model, [path], q, fmt, 6, False, 0) for q in qs]
 
     for fmt in fmts:
         out[fmt] = best(partial(write, fmt), repeat)[0] - t_kin

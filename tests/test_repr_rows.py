@@ -124,3 +124,30 @@ def test_json_lines_are_what_json_dumps_writes(usd, links):
             assert doc["path"].endswith("/" + link)
             want = hand.world(link, cfg)
             np.testing.assert_allclose(doc["matrix"], want.T if usd else want, atol=1e-9)
+
+
+def _fixed(x: float, p: int) -> str:
+    """The text style by hand: %.pf, trailing zeros and point trimmed, no -0."""
+    s = f"{x:.{p}f}"
+    if "." in s:
+        s = s.rstrip("0").rstrip(".")
+    return "0" if s == "-0" else s
+
+
+@pytest.mark.parametrize("p", [0, 2, 6, 9, 13])
+def test_text_lines_match_fixed_point_by_hand(p):
+    """Rounded rows (ties, whole numbers, values that round to zero, tiny and large ones)
+    with a prefix and a suffix, against Python's own fixed-point formatting."""
+    rng = np.random.default_rng(p)
+    n = 20_000
+    v = rng.standard_normal((n, 4)) * 10.0 ** rng.integers(-9, 12, (n, 4))
+    for d in range(8):  # whole numbers, short ones
+        v[d * 250 : (d + 1) * 250] = np.round(v[d * 250 : (d + 1) * 250], d)
+    v[2000:2100] = rng.integers(-9, 9, (100, 4)) * 10.0**-p / 2  # exact ties and tiny values
+    v[2100:2200] = rng.integers(-9, 9, (100, 4)) * 10.0 ** -(p + 1)  # rounding to zero: no -0
+    v[2200] = [0.125, -2.5, 1e14, 99999.999999999]
+    want = "".join(
+        "/a.0/b  " + " ".join(_fixed(float(x), p) for x in row) + " 0 0 0 1\n" for row in v.tolist()
+    )
+    assert fmt.text_lines(v, p, b"/a.0/b  ", b" 0 0 0 1").decode() == want
+    assert fmt.text_lines(v[:0], p, b"x ") == b""

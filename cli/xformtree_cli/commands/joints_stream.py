@@ -4,12 +4,13 @@ Input: a header line of joint names (spaces or commas), then one row of values p
 configuration (degrees for revolute and continuous joints unless ``--radians``, meters
 for prismatic ones); joints not in the header are 0. Output, per row and link: csv
 ``path,m00..m33`` (full precision), text (``path`` then the 16 numbers, rounded), or JSON
-Lines ``{"row": N, "path": …, "matrix": [[…] × 4]}``. Chunks of rows (a read of up to a
-few MB of stdin, parsed at once by :func:`~xformtree.io.textrows.iter_row_chunks`) are
+Lines ``{"row": N, "path": …, "matrix": [[…] × 4]}``. Chunks of rows (a read of up to
+1 MiB of stdin, parsed at once by :func:`~xformtree.io.textrows.iter_row_chunks`) are
 converted with one :func:`~xformtree.io.urdf.kinematics.link_poses` call per link and
-formatted a chunk at a time (csv and JSON: the digits of one orjson call, see
-:func:`~xformtree_cli.render.format.exact_json`; text: one %-format), then written as
-bytes to stdout's binary layer: no Python loop per row.
+formatted 1024 rows at a time (the digits of one orjson call: full precision, see
+:func:`~xformtree_cli.render.format.exact_json`, or rounded, see
+:func:`~xformtree_cli.render.format.text_lines`), then written as bytes to stdout's
+binary layer: no Python loop per row.
 """
 
 from __future__ import annotations
@@ -96,15 +97,6 @@ def _binary_stdout() -> Any:
     return _Text()
 
 
-def _template(path: str, usd_layout: bool) -> str:
-    """One row's text output for one link: a ``%s`` slot per number (rounded) of the rows
-    above the affine row 0 0 0 1, which is written as text (in USD's layout, where it is
-    the last column, all 16 entries are slots)."""
-    esc = path.replace("%", "%%")  # a literal in the template
-    tail = "" if usd_layout else " 0 0 0 1"
-    return esc + "  " + " ".join(["%s"] * (16 if usd_layout else 12)) + tail + "\n"
-
-
 def stream_poses(
     scene: str, patterns: Sequence[str], fmt: str, precision: int, usd_layout: bool
 ) -> None:
@@ -132,7 +124,6 @@ def stream_poses(
     if len(set(cols)) != len(cols):
         raise XformtreeError("a joint is named twice in the header", file=_STDIN, line=header_line)
     degrees, strict = not robot_opts["radians"], robot_opts["strict"]
-    templates = [_template(p, usd_layout) for p in links]
     out = _binary_stdout()
     if fmt == "csv":
         head = _format.csv_header(["path", *[f"m{i}{j}" for i in range(4) for j in range(4)]])
@@ -147,9 +138,7 @@ def stream_poses(
             q = model.to_radians(q, degrees)
             for joint, row in model.outside_limits(q):
                 if strict:
-                    out.writelines(
-                        _emit(model, links, templates, q[:row], fmt, precision, usd_layout, row0)
-                    )
+                    out.writelines(_emit(model, links, q[:row], fmt, precision, usd_layout, row0))
                     out.flush()
                     raise XformtreeError(
                         f"joint {joint}: value outside its limits",
@@ -160,7 +149,7 @@ def stream_poses(
                     warned.add(joint)
                     warn(f"{_STDIN}:{chunk.line_of(row) + header_line}: joint {joint}: value "
                          "outside its limits (the first such row)")  # fmt: skip
-            out.writelines(_emit(model, links, templates, q, fmt, precision, usd_layout, row0))
+            out.writelines(_emit(model, links, q, fmt, precision, usd_layout, row0))
             out.flush()
             row0 += n
     except XformtreeError as e:
@@ -177,7 +166,6 @@ _FORMAT_ROWS = 1024
 def _emit(
     model: Any,
     links: list[str],
-    templates: list[str],
     q: np.ndarray,
     fmt: str,
     precision: int,
@@ -197,7 +185,7 @@ def _emit(
     flat = poses.reshape(n, k, 16)[:, :, :width]
     step = max(_FORMAT_ROWS // k, 1)
     return [
-        _lines(flat[s : s + step], links, templates, fmt, precision, usd_layout, row0 + s)
+        _lines(flat[s : s + step], links, fmt, precision, usd_layout, row0 + s)
         for s in range(0, n, step)
     ]
 
@@ -205,7 +193,6 @@ def _emit(
 def _lines(
     flat: np.ndarray,
     links: list[str],
-    templates: list[str],
     fmt: str,
     precision: int,
     usd_layout: bool,
@@ -214,8 +201,12 @@ def _lines(
     """The output lines of the rows ``flat`` (n, links, 12 or 16 matrix entries)."""
     n, k, width = flat.shape
     if fmt == "text":
-        tokens = _format.text_rows(flat.reshape(-1, width), precision).split()
-        return ((("".join(templates)) * n) % tuple(tokens)).encode()
+        tail = b"" if usd_layout else b" 0 0 0 1"
+        if k == 1:
+            head = (links[0] + "  ").encode()
+            return _format.text_lines(flat.reshape(n, width), precision, head, tail)
+        rows = _format.text_lines(flat.reshape(n * k, width), precision, b"  ", tail)
+        return _interleave(n, [p.encode() for p in links], rows.splitlines(keepends=True))
     if fmt == "json":
         return _json_lines(flat.reshape(n * k, width // 4, 4), links, usd_layout, row0)
     suffix = b"" if usd_layout else _AFFINE_ROW.encode()

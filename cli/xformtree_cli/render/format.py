@@ -33,6 +33,7 @@ __all__ = [
     "plain",
     "repr_rows",
     "repr_tokens",
+    "text_lines",
     "text_rows",
 ]
 
@@ -120,6 +121,56 @@ def text_rows(values: np.ndarray, precision: int = 6, sep: str = " ") -> str:
     last[-1] = 1
     template = "".join(specs[last, d].ravel().tolist())
     return template % tuple(v.ravel().tolist())
+
+
+def text_lines(
+    values: np.ndarray, precision: int = 6, prefix: bytes = b"", suffix: bytes = b""
+) -> bytes:
+    """Rows ``(n, w)`` as lines ``prefix`` + :func:`text_rows`' numbers + ``suffix`` +
+    newline, as bytes; ``prefix`` ends with a space (the one before the first number).
+
+    The rounded values ``±k·10^-precision`` (k an integer of at most 15 digits, so the
+    nearest double's shortest repr is that decimal) are written by one orjson call, its
+    brackets and commas replaced, ``.0`` of whole numbers dropped; rows holding a value
+    near a rounding tie, one that large or one orjson writes with an exponent (below
+    1e-5) are written by :func:`text_rows`.
+    """
+    import orjson
+
+    v = _clean(values)
+    n = v.shape[0]
+    if n == 0:
+        return b""
+    if not prefix.endswith(b" ") or precision > _MAX_FAST_PRECISION:
+        lines = text_rows(v, precision).encode().splitlines(keepends=True)
+        return b"".join(prefix + line[:-1] + suffix + b"\n" for line in lines)
+    with np.errstate(over="ignore", invalid="ignore"):
+        scaled = np.abs(v) * (10.0**precision)
+        frac = scaled - np.floor(scaled)
+        k = np.rint(scaled)
+        plain = (np.abs(frac - 0.5) > scaled * 1e-15 + 1e-12) & (scaled < 1e15)
+        plain &= (k == 0.0) | (k >= 10.0 ** (precision - 5))
+        whole = (np.fmod(k, 10.0**precision) == 0.0).any(axis=1)  # rows with a ".0" to drop
+    rounded = np.copysign(k, v) / (10.0**precision) + 0.0  # -0.0 (rounds to zero) as 0.0
+    good = plain.all(axis=1)
+    joint = suffix + b"\n" + prefix[:-1]
+    parts: list[bytes] = []
+    start = 0
+    for i in [*np.flatnonzero(~good).tolist(), n]:
+        if i > start:
+            doc = orjson.dumps(rounded[start:i], option=orjson.OPT_SERIALIZE_NUMPY)
+            doc = doc.translate(_COMMA_TO_SPACE)  # [[a b] [c d]]
+            if whole[start:i].any():
+                doc = doc.replace(b".0 ", b" ").replace(b".0]", b"]")
+            text = doc.replace(b"]", joint).replace(b"[", b"")
+            parts.append(prefix + memoryview(text)[: len(text) - 2 * len(joint) + len(suffix) + 1])
+        if i < n:
+            parts.append(prefix + text_rows(v[i : i + 1], precision)[:-1].encode() + suffix + b"\n")
+        start = i + 1
+    return b"".join(parts)
+
+
+_COMMA_TO_SPACE = bytes.maketrans(b",", b" ")
 
 
 def _text_rows_big(v: np.ndarray, big: np.ndarray, precision: int, sep: str) -> str:
