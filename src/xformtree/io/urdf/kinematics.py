@@ -223,9 +223,12 @@ class KinematicModel:
         """(joint name, first row) for each actuated joint with a value outside its limits
         in the (N, J) radians / meters ``q`` (continuous joints have none)."""
         v = np.atleast_2d(np.asarray(q, dtype=np.float64))
-        bad = (v < self.lower - 1e-12) | (v > self.upper + 1e-12)
-        cols = np.flatnonzero(bad.any(axis=0))
-        return [(self.joint_names[c], int(np.argmax(bad[:, c]))) for c in cols.tolist()]
+        if not len(v):
+            return []
+        lo, hi = self.lower - 1e-12, self.upper + 1e-12
+        cols = np.flatnonzero((v.min(axis=0) < lo) | (v.max(axis=0) > hi))  # cheap when none
+        bad = (v[:, cols] < lo[cols]) | (v[:, cols] > hi[cols])
+        return [(self.joint_names[c], int(np.argmax(bad[:, j]))) for j, c in enumerate(cols)]
 
     def link_values(self, q: ArrayLike) -> Array:
         """(N, L) each link's parent joint value (mimics applied; 0 without a value)."""
