@@ -201,7 +201,7 @@ def test_link_poses_across_blocks_match_hand_chain():
     q = rng.uniform(-np.pi, np.pi, (n, len(model.joint_names)))
     got = link_poses(model, "tool0", q)
     hand = HandChain(path)
-    for k in [0, kinematics.BLOCK - 1, kinematics.BLOCK, 2 * kinematics.BLOCK + 1, n - 1]:
+    for k in [*range(0, n, 13), n - 2, n - 1]:  # blocks of any size: rows all through
         cfg = dict(zip(model.joint_names, q[k].tolist(), strict=True))
         np.testing.assert_allclose(got[k], hand.world("tool0", cfg), atol=1e-9, err_msg=str(k))
 

@@ -40,8 +40,9 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
-#: Configurations per block in :func:`link_poses` (the temporaries of a block stay in
-#: cache: one call on 10^6 rows at once runs several times slower than in blocks).
+#: Most configurations per block in :func:`link_poses` (the temporaries of a block stay in
+#: cache: one call on 10^6 rows at once runs several times slower than in blocks); N rows
+#: are cut into blocks of one size, as a short last block costs a whole block's calls.
 BLOCK = 4096
 
 
@@ -311,6 +312,7 @@ def link_poses(model: KinematicModel, link: str, q: ArrayLike, *, degrees: bool 
     if n <= BLOCK:
         return block_poses(steps, qv)
     out = np.empty((n, 4, 4))
-    for start in range(0, n, BLOCK):  # blocks keep the temporaries in cache
-        out[start : start + BLOCK] = block_poses(steps, qv[start : start + BLOCK])
+    size = -(-n // -(-n // BLOCK))  # blocks of (nearly) one size: no short last block
+    for start in range(0, n, size):  # blocks keep the temporaries in cache
+        out[start : start + size] = block_poses(steps, qv[start : start + size])
     return out
