@@ -271,3 +271,17 @@ def test_ragged_blocks_are_caught(text, line, message):
     chunk, err = parse_rows(text, 2)
     assert err is not None and err.line == line and err.message == message
     assert len(chunk) == line - 1 - ("\n\n" in text)
+
+
+@pytest.mark.parametrize("chunk_bytes", [7, 100, 4096, 1 << 20])
+def test_plain_rows_keep_line_numbers_across_reads(chunk_bytes):
+    """Plain rows (the fast read) in reads of any size, a final line without a newline,
+    then a bad line: its number counts every line before it."""
+    rows = [[i, -0.5 * i, 1e-3 * i] for i in range(2000)]
+    data = "".join(f"{a} {b!r} {c!r}\n" for a, b, c in rows) + "7 8 9"
+    values, lines, err = read_all(data.encode(), 3, chunk_bytes=chunk_bytes)
+    assert err is None and lines == list(range(1, 2002))
+    np.testing.assert_array_equal(values, np.array([*rows, [7, 8, 9]], dtype=float))
+    values, lines, err = read_all((data + "\n1 2\n3 4 5\n").encode(), 3, chunk_bytes=chunk_bytes)
+    assert err.line == 2002 and err.message == "expected 3 numbers, got 2"
+    assert lines == list(range(1, 2002))

@@ -56,7 +56,7 @@ class RowChunk:
     digits the given rows were written with, again only when asked.
     """
 
-    __slots__ = ("values", "first_line", "_given", "_raw", "_lines", "_dense")
+    __slots__ = ("values", "first_line", "plain", "_given", "_raw", "_lines", "_dense")
 
     def __init__(
         self,
@@ -70,6 +70,7 @@ class RowChunk:
     ) -> None:
         self.values = values
         self.first_line = first_line
+        self.plain = False  # read as plain rows: every line of the block is a row
         self._given = text
         self._raw = raw  # the block as UTF-8 bytes, decoded into text only when asked
         self._lines = lines
@@ -322,7 +323,9 @@ def _parse_block(
     """``parse_rows`` of a block given as UTF-8 bytes, as text, or both."""
     arr = _parse_json(raw, width) if raw is not None else None
     if arr is not None:  # plain rows: every line a row, every value finite
-        return RowChunk(arr, first_line, text=text, raw=raw, dense=True), None
+        chunk = RowChunk(arr, first_line, text=text, raw=raw, dense=True)
+        chunk.plain = True
+        return chunk, None
     if text is None:
         assert raw is not None
         text = raw.decode("utf-8", errors="replace")
@@ -414,15 +417,22 @@ def iter_row_chunks(
         if eof:
             block, pending = pending, b""
         else:
-            buf = pending + data if pending else data
-            cut = buf.rfind(b"\n") + 1
-            block, pending = buf[:cut], buf[cut:]
+            cut = data.rfind(b"\n") + 1  # the read's complete lines, joined in one copy
+            if not cut:
+                block, pending = b"", pending + data
+            else:
+                head = memoryview(data)[:cut] if cut < len(data) else data
+                block = b"".join((pending, head)) if pending else bytes(head)
+                pending = data[cut:]
         if block:
             if first:
                 block = block.removeprefix(b"\xef\xbb\xbf")
                 first = False
             chunk, err = _parse_block(block, None, width, next_line, name, columns, allow_nonfinite)
-            next_line += block.count(b"\n")
+            if chunk.plain:  # every line a row: no need to count the newlines
+                next_line += len(chunk) - (not block.endswith(b"\n"))
+            else:
+                next_line += block.count(b"\n")
             if len(chunk):
                 yield chunk
             if err is not None:
