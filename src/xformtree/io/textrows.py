@@ -194,7 +194,7 @@ def _parse_json(raw: bytes, width: int) -> np.ndarray | None:
     """
     import orjson
 
-    if not raw:
+    if not raw or width < 1:
         return None
     closed = raw.endswith(b"\n")  # then the last newline's comma takes a 0 (read, dropped)
     comma = b"," in raw
