@@ -22,8 +22,10 @@ import numpy as np
 
 __all__ = [
     "BIG",
+    "exact_json",
     "csv_block",
     "csv_header",
+    "csv_lines",
     "csv_rows",
     "format_number",
     "json_document",
@@ -31,6 +33,7 @@ __all__ = [
     "plain",
     "repr_rows",
     "repr_tokens",
+    "text_lines",
     "text_rows",
 ]
 
@@ -120,6 +123,56 @@ def text_rows(values: np.ndarray, precision: int = 6, sep: str = " ") -> str:
     return template % tuple(v.ravel().tolist())
 
 
+def text_lines(
+    values: np.ndarray, precision: int = 6, prefix: bytes = b"", suffix: bytes = b""
+) -> bytes:
+    """Rows ``(n, w)`` as lines ``prefix`` + :func:`text_rows`' numbers + ``suffix`` +
+    newline, as bytes; ``prefix`` ends with a space (the one before the first number).
+
+    The rounded values ``±k·10^-precision`` (k an integer of at most 15 digits, so the
+    nearest double's shortest repr is that decimal) are written by one orjson call, its
+    brackets and commas replaced, ``.0`` of whole numbers dropped; rows holding a value
+    near a rounding tie, one that large or one orjson writes with an exponent (below
+    1e-5) are written by :func:`text_rows`.
+    """
+    import orjson
+
+    v = _clean(values)
+    n = v.shape[0]
+    if n == 0:
+        return b""
+    if not prefix.endswith(b" ") or precision > _MAX_FAST_PRECISION:
+        lines = text_rows(v, precision).encode().splitlines(keepends=True)
+        return b"".join(prefix + line[:-1] + suffix + b"\n" for line in lines)
+    with np.errstate(over="ignore", invalid="ignore"):
+        scaled = np.abs(v) * (10.0**precision)
+        frac = scaled - np.floor(scaled)
+        k = np.rint(scaled)
+        plain = (np.abs(frac - 0.5) > scaled * 1e-15 + 1e-12) & (scaled < 1e15)
+        plain &= (k == 0.0) | (k >= 10.0 ** (precision - 5))
+        whole = (np.fmod(k, 10.0**precision) == 0.0).any(axis=1)  # rows with a ".0" to drop
+    rounded = np.copysign(k, v) / (10.0**precision) + 0.0  # -0.0 (rounds to zero) as 0.0
+    good = plain.all(axis=1)
+    joint = suffix + b"\n" + prefix[:-1]
+    parts: list[bytes] = []
+    start = 0
+    for i in [*np.flatnonzero(~good).tolist(), n]:
+        if i > start:
+            doc = orjson.dumps(rounded[start:i], option=orjson.OPT_SERIALIZE_NUMPY)
+            doc = doc.translate(_COMMA_TO_SPACE)  # [[a b] [c d]]
+            if whole[start:i].any():
+                doc = doc.replace(b".0 ", b" ").replace(b".0]", b"]")
+            text = doc.replace(b"]", joint).replace(b"[", b"")
+            parts.append(prefix + memoryview(text)[: len(text) - 2 * len(joint) + len(suffix) + 1])
+        if i < n:
+            parts.append(prefix + text_rows(v[i : i + 1], precision)[:-1].encode() + suffix + b"\n")
+        start = i + 1
+    return b"".join(parts)
+
+
+_COMMA_TO_SPACE = bytes.maketrans(b",", b" ")
+
+
 def _text_rows_big(v: np.ndarray, big: np.ndarray, precision: int, sep: str) -> str:
     """``text_rows`` for a block holding huge values (rare): one value at a time."""
     fixed = f"%.{precision}f"
@@ -188,22 +241,53 @@ def repr_rows(values: np.ndarray, sep: str = ",") -> list[str]:
     return rows
 
 
-def csv_block(values: np.ndarray, prefix: str = "", suffix: str = "") -> str:
-    """Rows ``(n, w)`` as lines ``prefix`` + the row's numbers (``repr``, comma-separated)
-    + ``suffix``: with no value ``repr`` writes with an exponent, orjson's text of the
-    whole block with its brackets replaced, else :func:`repr_rows` joined."""
+def exact_json(values: np.ndarray) -> bytes:
+    """``values`` (n, …) as one compact JSON array (no spaces, -0.0 as 0.0) whose numbers
+    are written as ``repr`` writes them: orjson's text of the runs of rows that hold no
+    value ``repr`` writes with an exponent, and ``repr`` for the rows that do (rare: they
+    cost a Python call each)."""
     import orjson
 
     v = np.ascontiguousarray(_clean(values))
+    n = v.shape[0]
+    opt = orjson.OPT_SERIALIZE_NUMPY
+    odd = np.flatnonzero(_odd(v).reshape(n, -1).any(axis=1)) if v.size else []
+    if not len(odd):
+        return orjson.dumps(v, option=opt)
+    parts: list[bytes | memoryview] = [b"["]
+    start = 0
+    for i in [*odd.tolist(), n]:
+        if i > start:
+            parts += [memoryview(orjson.dumps(v[start:i], option=opt))[1:-1], b","]
+        if i < n:
+            parts += [repr(v[i].tolist()).replace(" ", "").encode(), b","]
+        start = i + 1
+    parts[-1] = b"]"
+    return b"".join(parts)
+
+
+def csv_lines(values: np.ndarray, prefix: bytes = b"", suffix: bytes = b"") -> bytes:
+    """Rows ``(n, w)`` as lines ``prefix`` + the row's numbers (``repr``, comma-separated)
+    + ``suffix`` + newline, as bytes: :func:`exact_json` with its row brackets replaced."""
+    v = np.asarray(values)
     if v.shape[0] == 0:
-        return ""
+        return b""
     if v.ndim != 2 or v.shape[1] == 0:
         raise ValueError(f"expected rows (n, w) with w > 0, got {v.shape}")
-    joint = suffix + "\n" + prefix
-    if _odd(v).any():
-        return prefix + joint.join(repr_rows(v)) + suffix + "\n"
-    text = orjson.dumps(v, option=orjson.OPT_SERIALIZE_NUMPY)[2:-2].decode()
-    return prefix + text.replace("],[", joint) + suffix + "\n"
+    doc = exact_json(v)  # [[a,b],[c,d]]
+    if not prefix.endswith(b","):
+        return prefix + doc[2:-2].replace(b"],[", suffix + b"\n" + prefix) + suffix + b"\n"
+    # Each ']' becomes the end of its line and the next line's prefix (less the comma that
+    # follows it in the text), each '[' goes: one-byte replaces run on memchr, several
+    # times faster than replacing "],[" (and no copy is made for the slices).
+    joint = suffix + b"\n" + prefix[:-1]
+    text = doc.replace(b"]", joint).replace(b"[", b"")  # a,b<joint>,c,d<joint><joint>
+    return prefix + memoryview(text)[: len(text) - 2 * len(joint) + len(suffix) + 1]
+
+
+def csv_block(values: np.ndarray, prefix: str = "", suffix: str = "") -> str:
+    """:func:`csv_lines` as text."""
+    return csv_lines(values, prefix.encode(), suffix.encode()).decode()
 
 
 def repr_tokens(values: np.ndarray) -> list[str]:

@@ -7,8 +7,12 @@ skipped. Line numbers are 1-based and count every line, skipped ones included.
 Streaming: :func:`iter_row_chunks` reads whatever the source has available (up to
 ``chunk_bytes``), parses the complete lines of that read as one ``(n, width)`` float64
 array and yields it, so output can start before the input ends and a million rows never
-become a million Python objects. The fast path is numpy's C parser (``np.loadtxt``); when
-it fails, the block is re-scanned line by line to find the first bad line. The rows before
+become a million Python objects. The fast path reads a block of plain rows (one space or
+one comma between numbers, nothing else) as one JSON array with orjson (a correctly
+rounded parser several times faster than ``strtod`` on full-precision numbers), checking
+the row widths on the bytes; anything else (comments, blank lines, tabs, runs of spaces,
+``inf``, ``.5``) goes to numpy's C parser (``np.loadtxt``); when that fails too, the block
+is re-scanned line by line to find the first bad line. The rows before
 a bad line are yielded first, then :class:`~xformtree.errors.XformtreeError` is raised
 with ``file``/``line`` set, so a caller writes every good row before it reports the error.
 """
@@ -52,7 +56,7 @@ class RowChunk:
     digits the given rows were written with, again only when asked.
     """
 
-    __slots__ = ("values", "first_line", "_text", "_lines", "_dense")
+    __slots__ = ("values", "first_line", "plain", "_given", "_raw", "_lines", "_dense")
 
     def __init__(
         self,
@@ -62,12 +66,21 @@ class RowChunk:
         text: str | None = None,
         lines: np.ndarray | None = None,
         dense: bool | None = None,
+        raw: bytes | None = None,
     ) -> None:
         self.values = values
         self.first_line = first_line
-        self._text = text
+        self.plain = False  # read as plain rows: every line of the block is a row
+        self._given = text
+        self._raw = raw  # the block as UTF-8 bytes, decoded into text only when asked
         self._lines = lines
-        self._dense = text is None if dense is None else dense
+        self._dense = (text is None and raw is None) if dense is None else dense
+
+    @property
+    def _text(self) -> str | None:
+        if self._given is None and self._raw is not None:
+            self._given = self._raw.decode("utf-8", errors="replace")
+        return self._given
 
     def __len__(self) -> int:
         return int(self.values.shape[0])
@@ -83,7 +96,12 @@ class RowChunk:
     def head(self, n: int) -> RowChunk:
         """The first ``n`` rows, with the same line numbering."""
         return RowChunk(
-            self.values[:n], self.first_line, text=self._text, lines=self._lines, dense=self._dense
+            self.values[:n],
+            self.first_line,
+            text=self._given,
+            lines=self._lines,
+            dense=self._dense,
+            raw=self._raw,
         )
 
     def decimals(self, rows: Sequence[int] | np.ndarray) -> np.ndarray:
@@ -147,6 +165,78 @@ def _describe_width(width: int, columns: Sequence[str] | None) -> str:
     if columns:
         what += f" ({' '.join(columns)})"
     return what
+
+
+def _json_table(space_to_comma: bool) -> bytes:
+    """bytes.translate table: newline (and space) to comma, the bytes of plain rows kept,
+    every other byte to NUL, which no JSON text may hold outside a string (and no string
+    is left without its quotes): such a block fails to parse, it cannot read as numbers."""
+    table = bytearray(256)
+    for byte in b"0123456789+-.eE, \r":
+        table[byte] = byte
+    table[ord("\n")] = ord(",")
+    if space_to_comma:
+        table[ord(" ")] = ord(",")
+    return bytes(table)
+
+
+_TO_JSON = _json_table(False)  # comma-separated rows: lines become one array
+_TO_JSON_SPACES = _json_table(True)
+_INT_ENDS = np.frombuffer(b", \r]", dtype=np.uint8)  # what may follow a number in the text
+
+
+def _parse_json(raw: bytes, width: int) -> np.ndarray | None:
+    """Plain rows as one orjson array; None when the block is not plain rows of ``width``
+    numbers (JSON numbers are a subset of the row grammar, so None means "look closer").
+
+    Separators are one space, or commas (spaces around them allowed) when the block has
+    any. A block with an integer ``-0`` is sent on (JSON reads it as 0, losing the sign).
+    """
+    import orjson
+
+    if not raw or width < 1:
+        return None
+    closed = raw.endswith(b"\n")  # then the last newline's comma takes a 0 (read, dropped)
+    comma = b"," in raw
+    doc = b"[" + raw.translate(_TO_JSON if comma else _TO_JSON_SPACES) + (b"0]" if closed else b"]")
+    try:
+        values = orjson.loads(doc)
+    except orjson.JSONDecodeError:
+        return None
+    data = np.frombuffer(raw, dtype=np.uint8)
+    ends = np.flatnonzero(data == 10)  # where each row ends
+    if not closed:
+        ends = np.append(ends, len(raw))
+    n = len(ends)
+    if len(values) != n * width + closed:
+        return None
+    if width > 1:  # width - 1 separators on every line: between the row's end and the last
+        seps = np.flatnonzero(data == (44 if comma else 32))
+        if len(seps) != n * (width - 1):
+            return None
+        seps = seps.reshape(n, width - 1)
+        if not ((seps[:, -1] < ends).all() and (seps[1:, 0] > ends[:-1]).all()):
+            return None
+    try:
+        arr = np.fromiter(values, dtype=np.float64, count=n * width).reshape(n, width)
+    except (TypeError, ValueError, OverflowError):
+        return None
+    if not arr.all() and _negative_zero_integer(doc):
+        return None
+    return arr
+
+
+def _negative_zero_integer(doc: bytes) -> bool:
+    """Whether the JSON text of numbers ``doc`` holds the integer ``-0`` (not ``-0.5``,
+    ``-0e1``, ``1e-0``): a '-' then '0' then the end of the number, after no exponent."""
+    d = np.frombuffer(doc, dtype=np.uint8)
+    minus = np.flatnonzero(d == 45)
+    minus = minus[d[minus + 1] == 48]  # valid JSON: a digit follows '-', ']' ends the text
+    if not len(minus):
+        return False
+    ends = np.isin(d[minus + 2], _INT_ENDS)
+    signed = (d[minus - 1] == 101) | (d[minus - 1] == 69)  # e-0, E-0: an exponent
+    return bool((ends & ~signed).any())
 
 
 def _parse_fast(text: str, width: int) -> np.ndarray | None:
@@ -217,6 +307,28 @@ def parse_rows(
     the line number of the block's first line. Non-finite values (nan, inf) are errors
     unless ``allow_nonfinite``. ``columns`` names the expected fields in messages.
     """
+    raw = text.encode() if text.isascii() else None
+    return _parse_block(raw, text, width, first_line, name, columns, allow_nonfinite)
+
+
+def _parse_block(
+    raw: bytes | None,
+    text: str | None,
+    width: int,
+    first_line: int,
+    name: str,
+    columns: Sequence[str] | None,
+    allow_nonfinite: bool,
+) -> tuple[RowChunk, XformtreeError | None]:
+    """``parse_rows`` of a block given as UTF-8 bytes, as text, or both."""
+    arr = _parse_json(raw, width) if raw is not None else None
+    if arr is not None:  # plain rows: every line a row, every value finite
+        chunk = RowChunk(arr, first_line, text=text, raw=raw, dense=True)
+        chunk.plain = True
+        return chunk, None
+    if text is None:
+        assert raw is not None
+        text = raw.decode("utf-8", errors="replace")
     arr = _parse_fast(text, width)
     if arr is not None:
         n_lines = text.count("\n") + (0 if text.endswith("\n") else 1)
@@ -305,23 +417,22 @@ def iter_row_chunks(
         if eof:
             block, pending = pending, b""
         else:
-            buf = pending + data if pending else data
-            cut = buf.rfind(b"\n") + 1
-            block, pending = buf[:cut], buf[cut:]
+            cut = data.rfind(b"\n") + 1  # the read's complete lines, joined in one copy
+            if not cut:
+                block, pending = b"", pending + data
+            else:
+                head = memoryview(data)[:cut] if cut < len(data) else data
+                block = b"".join((pending, head)) if pending else bytes(head)
+                pending = data[cut:]
         if block:
-            text = block.decode("utf-8", errors="replace")
             if first:
-                text = text.removeprefix("\ufeff")
+                block = block.removeprefix(b"\xef\xbb\xbf")
                 first = False
-            chunk, err = parse_rows(
-                text,
-                width,
-                first_line=next_line,
-                name=name,
-                columns=columns,
-                allow_nonfinite=allow_nonfinite,
-            )
-            next_line += block.count(b"\n")
+            chunk, err = _parse_block(block, None, width, next_line, name, columns, allow_nonfinite)
+            if chunk.plain:  # every line a row: no need to count the newlines
+                next_line += len(chunk) - (not block.endswith(b"\n"))
+            else:
+                next_line += block.count(b"\n")
             if len(chunk):
                 yield chunk
             if err is not None:

@@ -40,8 +40,9 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
-#: Configurations per block in :func:`link_poses` (the temporaries of a block stay in
-#: cache: one call on 10^6 rows at once runs several times slower than in blocks).
+#: Most configurations per block in :func:`link_poses` (the temporaries of a block stay in
+#: cache: one call on 10^6 rows at once runs several times slower than in blocks); N rows
+#: are cut into blocks of one size, as a short last block costs a whole block's calls.
 BLOCK = 4096
 
 
@@ -223,9 +224,12 @@ class KinematicModel:
         """(joint name, first row) for each actuated joint with a value outside its limits
         in the (N, J) radians / meters ``q`` (continuous joints have none)."""
         v = np.atleast_2d(np.asarray(q, dtype=np.float64))
-        bad = (v < self.lower - 1e-12) | (v > self.upper + 1e-12)
-        cols = np.flatnonzero(bad.any(axis=0))
-        return [(self.joint_names[c], int(np.argmax(bad[:, c]))) for c in cols.tolist()]
+        if not len(v):
+            return []
+        lo, hi = self.lower - 1e-12, self.upper + 1e-12
+        cols = np.flatnonzero((v.min(axis=0) < lo) | (v.max(axis=0) > hi))  # cheap when none
+        bad = (v[:, cols] < lo[cols]) | (v[:, cols] > hi[cols])
+        return [(self.joint_names[c], int(np.argmax(bad[:, j]))) for j, c in enumerate(cols)]
 
     def link_values(self, q: ArrayLike) -> Array:
         """(N, L) each link's parent joint value (mimics applied; 0 without a value)."""
@@ -284,10 +288,11 @@ def link_poses(model: KinematicModel, link: str, q: ArrayLike, *, degrees: bool 
     in ``model.joint_names`` order; radians and meters, or degrees for revolute and
     continuous joints with ``degrees=True``).
 
-    The pose is carried as a rotation R (N, 3, 3) and a translation t (N, 3): a constant
-    factor C updates ``t += R·C_t, R = R·C_R``; a rotation by q about k is
-    ``R = R + sin q·(R·K) + (1 − cos q)·(R·K²)`` (R·K and R·K² are two (3N, 3) × (3, 3)
-    products), or, about a coordinate axis ±e_k, a mix of the two other columns of R
+    The pose is carried as a rotation R and a translation t, entry by entry (each an (N,)
+    array, or a constant while it is the same for every configuration, see
+    :mod:`~xformtree.io.urdf.entries`): a constant factor C updates ``t += R·C_t,
+    R = R·C_R``; a rotation by q about k is ``R = R + sin q·(R·K) + (1 − cos q)·(R·K²)``,
+    or, about a coordinate axis ±e_k, a mix of the two other columns of R
     (``R_a' = cos q·R_a + sin q·R_b``, ``R_b' = cos q·R_b − sin q·R_a``); a translation by
     q·a is ``t += q·(R·a)``.
     """
@@ -300,67 +305,14 @@ def link_poses(model: KinematicModel, link: str, q: ArrayLike, *, degrees: bool 
         )
     if degrees:
         qv = model.to_radians(qv, True)
+    from .entries import block_poses
+
     steps = model._chain(model.index(link))
     n = len(qv)
     if n <= BLOCK:
-        return _poses(steps, qv)
+        return block_poses(steps, qv)
     out = np.empty((n, 4, 4))
-    for start in range(0, n, BLOCK):  # blocks keep the temporaries in cache
-        out[start : start + BLOCK] = _poses(steps, qv[start : start + BLOCK])
-    return out
-
-
-def _poses(steps: list[_Step], qv: Array) -> Array:
-    """(n, 4, 4) poses of one block of configurations along ``steps``."""
-    n = len(qv)
-    rot: Array | None = None  # None: the identity so far (the leading constant)
-    t = np.zeros((n, 3))
-    first = steps[0].const
-    assert first is not None
-    rot_c, t_c = first[:3, :3], first[:3, 3]
-    for step in steps[1:]:
-        if step.kind == 0:
-            assert step.const is not None
-            c = step.const
-            if rot is None:
-                t_c, rot_c = t_c + rot_c @ c[:3, 3], rot_c @ c[:3, :3]
-            else:
-                t += rot @ c[:3, 3]
-                rot = (rot.reshape(-1, 3) @ c[:3, :3]).reshape(n, 3, 3)
-            continue
-        value = qv[:, step.col]
-        if step.mult != 1.0 or step.offset != 0.0:
-            value = step.mult * value + step.offset
-        if rot is None:  # materialize the constant so far
-            rot = np.broadcast_to(rot_c, (n, 3, 3)).copy()
-            t += t_c
-        if step.kind == 2:
-            t += value[:, None] * (rot @ step.axis)
-            continue
-        assert step.k is not None and step.k2 is not None
-        s1, c1 = np.sin(value), np.cos(value)
-        if step.pair is not None:  # axis ±e_k: R·R_k(q) mixes two columns of R
-            a, b = step.pair
-            ra, rb = rot[:, :, a].copy(), rot[:, :, b]
-            s1 = s1 * step.sign
-            rot[:, :, a] = c1[:, None] * ra + s1[:, None] * rb
-            rot[:, :, b] = c1[:, None] * rb - s1[:, None] * ra
-            continue
-        flat = rot.reshape(-1, 3)
-        rk = (flat @ step.k).reshape(n, 3, 3)
-        rk2 = (flat @ step.k2).reshape(n, 3, 3)
-        s = s1[:, None, None]
-        vc = (1.0 - c1)[:, None, None]
-        rk *= s
-        rk2 *= vc
-        rot += rk
-        rot += rk2
-    out = np.zeros((n, 4, 4))
-    if rot is None:
-        out[:, :3, :3] = rot_c
-        out[:, :3, 3] = t_c
-    else:
-        out[:, :3, :3] = rot
-        out[:, :3, 3] = t
-    out[:, 3, 3] = 1.0
+    size = -(-n // -(-n // BLOCK))  # blocks of (nearly) one size: no short last block
+    for start in range(0, n, size):  # blocks keep the temporaries in cache
+        out[start : start + size] = block_poses(steps, qv[start : start + size])
     return out
