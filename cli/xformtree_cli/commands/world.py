@@ -6,7 +6,6 @@ import click
 
 from ..options import load_scene, scene_command
 from ..render.output import write
-from ..render.scene import render_world, warn_decomposition
 
 __all__ = ["world"]
 
@@ -60,6 +59,8 @@ def world(
 
         return stream_poses(scene, patterns, fmt, precision, usd_layout)
     from xformtree.scene.report import world_report
+
+    from ..render.scene import render_world, warn_decomposition
 
     sc = load_scene(scene)
     report = world_report(
