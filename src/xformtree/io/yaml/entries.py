@@ -61,14 +61,15 @@ class _Entries(_Trs):
     # ---- frame entries ---------------------------------------------------------------------
 
     def _read_entries(
-        self, entries: list, base: tuple[Any, ...], proto: str | None, *, top: bool
+        self, entries: list, base: tuple[Any, ...], proto: str | None, *, top: bool, first: int = 0
     ) -> int:
         """Parse a list of frame entries and all their nested children (depth-first,
-        preorder, with an explicit stack); returns the number of defs made so far."""
+        preorder, with an explicit stack); returns the number of defs made so far.
+        ``first``: the index of ``entries[0]`` in the list at ``base``."""
         defs = self.defs
         parse = self._parse_frame
         work: list[tuple[Any, int, int, bool]] = [
-            (entries[i], i, -1, top) for i in range(len(entries) - 1, -1, -1)
+            (entries[i], first + i, -1, top) for i in range(len(entries) - 1, -1, -1)
         ]
         while work:
             e, i, up, is_top = work.pop()

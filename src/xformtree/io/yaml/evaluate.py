@@ -64,7 +64,7 @@ class _Evaluation(_Values):
         """The collected vectors as an (m, n) float array; the first non-finite element (or
         integer too large for a float) is an error at that element."""
         if not col.vals:
-            return np.empty((0, n))
+            return col.take_bulk(np.empty((0, n)))
         try:  # one flat pass: several times faster than np.array on a list of lists
             a = np.fromiter(
                 chain.from_iterable(col.vals), dtype=np.float64, count=n * len(col.vals)
@@ -90,7 +90,7 @@ class _Evaluation(_Values):
             raise self._err(
                 d, r, f"{_label(r)}: found {_describe(float(a[i, j]))}, expected a finite number"
             )
-        return a
+        return col.take_bulk(a)  # bulk values are finite (see columns.py)
 
     def _unit_rows(self, col: _Col, a: np.ndarray, what: str, code: str) -> np.ndarray:
         """Rows of ``a`` normalized (extreme lengths rescaled first); zero rows are an error,
@@ -133,7 +133,7 @@ class _Evaluation(_Values):
         self._channels: list[tuple[list[int], np.ndarray] | None] = []
         for col, arr in ((self.T, T), (self.S, S), (self.P, P)):
             got = None
-            if col.vals:
+            if col:
                 a = self._array(col, 3)
                 col.vals = []  # the authored lists are not needed any more
                 arr[np.asarray(col.samples, dtype=np.int64)] = a
@@ -150,13 +150,13 @@ class _Evaluation(_Values):
             Q[np.asarray(col.samples, dtype=np.int64)] = q
             rvals[key] = a
         self._rvals = rvals
-        if self.orient.vals:
+        if self.orient:
             col = self.orient
             unit = self._unit_rows(col, self._array(col, 4), "quaternion", "non-unit-quaternion")
             col.vals = []
             Q[np.asarray(col.samples, dtype=np.int64)] = unit
             rvals[("o",)] = unit
-        if self.axis.vals:
+        if self.axis:
             col = self.axis
             unit = self._unit_rows(col, self._array(col, 3), "axis", "non-unit-axis")
             col.vals = []
@@ -168,7 +168,9 @@ class _Evaluation(_Values):
             M = trs_matrices(T, Q, S, P) if n else np.empty((0, 4, 4))
 
         samples = np.fromiter((rec.sample for rec in defs), dtype=np.int64, count=len(defs))
-        def_local = np.empty((len(defs), 4, 4))
+        if self.n_virtual:  # virtual row r is sample r
+            samples = np.concatenate([samples, np.arange(self.n_virtual, dtype=np.int64)])
+        def_local = np.empty((len(samples), 4, 4))
         has = samples >= 0
         def_local[has] = M[samples[has]]
         ops_defs = np.flatnonzero(~has)
@@ -220,15 +222,18 @@ class _Evaluation(_Values):
         locator = self.locator
         def_ops: list[list[Op]] = []
         append = def_ops.append
-        for d, rec in enumerate(defs):
-            if rec.form == "ops":
-                append(rec.ops)  # type: ignore[arg-type]
+        trs = [(rec.form, rec.sample, rec.mask) for rec in defs]
+        if self.n_virtual:
+            masks = self.rows.mask().tolist()
+            trs += [("trs", r, masks[r]) for r in range(self.n_virtual)]
+        for d, (form, s, mask) in enumerate(trs):
+            if form == "ops":
+                append(defs[d].ops)  # type: ignore[arg-type]
                 continue
-            s = rec.sample
-            mask = rec.mask
             rop = None
             if mask & 2:
-                key, i, rel = rot_ref[s]
+                ref = rot_ref[s]
+                key, i, rel = ref if ref is not None else self._row_rot_ref(s)
                 tag = key[0]
                 src = _Where(locator, d, rel)
                 if tag == "r":

@@ -84,11 +84,14 @@ class _Findings(_Values):
                     p.first_use,
                     ("prototypes", p.name, "mesh"),
                 )
-        for d, rec in enumerate(self.defs):
-            if rec.mesh is not None and (full := missing(rec.mesh)) is not None:
+        meshes = [(d, rec.mesh) for d, rec in enumerate(self.defs) if rec.mesh is not None]
+        if self.n_virtual:
+            meshes += [(self.row_def0 + r, mesh) for r, mesh in self.rows.meshes]
+        for d, mesh in meshes:
+            if (full := missing(mesh)) is not None:
                 add(
                     "missing-mesh",
-                    f"mesh file not found: {_show(rec.mesh)} (looked for {_show(full)})",
+                    f"mesh file not found: {_show(mesh)} (looked for {_show(full)})",
                     self.first_out[d],
                     self._yp(d) + ("mesh",),
                 )

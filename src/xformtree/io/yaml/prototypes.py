@@ -112,7 +112,7 @@ class _Prototypes(_Values):
                 inst = self.defs[d].instance
                 total += 1 + (size[inst] if inst is not None else 0)
             size[name] = total
-        total = n_authored
+        total = n_authored + self.n_virtual
         worst, worst_n = -1, -1
         for d in range(n_authored):
             inst = defs[d].instance

@@ -36,19 +36,22 @@ from typing import Any
 
 import numpy as np
 
+from ...errors import XformtreeError
 from ...mesh.sources import FileMeshSource
 from ...scene.model import Frame, Scene, _LazyFrame
 from ...transform.keyframes import Track
 from ...transform.ops import Op
 from ..gcpause import gc_paused
+from .columns import scan
 from .entries import _Entries
 from .evaluate import _Evaluation
 from .findings import _Findings
 from .op_lists import _OpLists
 from .parents import _Parents
-from .parser import YamlDoc, load_yaml_file
+from .parser import YamlDoc, load_yaml, read_source
 from .prototypes import _Prototypes
 from .records import _Where
+from .rows import RowsDeclined, _Rows
 from .schema import (
     _NO,
     _ROOT_KEYS,
@@ -62,7 +65,7 @@ from .schema import (
 __all__ = ["MAX_FRAMES", "NAME_PATTERN", "UNIT_TOL", "load_yaml_scene", "scene_from_yaml"]
 
 
-class _Reader(_Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Findings):
+class _Reader(_Rows, _Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Findings):
     """One load: structure (entries, prototypes, parents), numbers -> matrices, then the
     frames in output order."""
 
@@ -88,8 +91,11 @@ class _Reader(_Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Findings)
             with gc_paused():
                 return self._frames(def_of, parents, self._def_ops(), tracks)
 
+        names = [rec.name for rec in defs]
+        if self.n_virtual:
+            names += self.rows.names
         scene = Scene.from_names(
-            [defs[d].name for d in def_of],
+            [names[d] for d in def_of],
             parents,
             static_local,
             keyed={i: tracks[def_of[i]] for i in keyed},
@@ -98,8 +104,11 @@ class _Reader(_Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Findings)
             meters_per_unit=self.meters_per_unit,
             source=self.file,
         )
+        del names
         scene.findings = self._findings(scene, def_of)  # paths of the frames concerned only
         self.locator.freeze(self.defs)
+        if self.n_virtual:
+            self.locator.add_rows(self.rows.index)
         return scene
 
     def structure(self) -> tuple[list[int], list[int]]:
@@ -144,7 +153,10 @@ class _Reader(_Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Findings)
 
         self.interpolation = self._interpolation(data, None)
         self._read_prototypes(data.get("prototypes", _NO))
-        n_authored = self._read_entries(frames, ("frames",), None, top=True)
+        if self.rows is not None:
+            n_authored = self._read_frames_rows(frames, self.rows)
+        else:
+            n_authored = self._read_entries(frames, ("frames",), None, top=True)
         for p in self.protos.values():
             base = ("prototypes", p.name, "children")
             first = len(self.defs)
@@ -152,8 +164,17 @@ class _Reader(_Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Findings)
                 data["prototypes"][p.name].get("children", []), base, p.name, top=False
             )
             p.kids = [d for d in range(first, len(self.defs)) if self.defs[d].up < 0]
+        if self.rows is not None and self.row_virtual:
+            self.row_def0 = d0 = len(self.defs)
+            self.n_virtual = n = self.rows.n
+            self.sample_def[:n] = range(d0, d0 + n)
         self._check_prototype_graph(n_authored)
-        roots = self._resolve_parents(n_authored)
+        roots: list[Any] = self._resolve_parents(n_authored)
+        if self.n_virtual:  # no `parent:` anywhere: the top-level items are the roots
+            d0 = self.row_def0
+            roots = [
+                range(d0 + x.start, d0 + x.stop) if type(x) is range else x for x in self.top_items
+            ]
         self.up_axis = up_axis
         self.meters_per_unit = mpu_f
         return self._order(roots)
@@ -191,13 +212,50 @@ class _Reader(_Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Findings)
         and its parent's index. Sibling names are checked here, where each frame's children
         are put together (the prototype's, its nested ones, then flat ones)."""
         defs = self.defs
-        protos = self.protos
-        self._check_unique(roots, "")
         def_of: list[int] = []
         parents: list[int] = []
-        first_out = [-1] * len(defs)
+        first_out = [-1] * (len(defs) + self.n_virtual)
         kids_of: dict[int, list[int]] = {}
-        stack: list[tuple[int, int]] = [(r, -1) for r in reversed(roots)]
+        if self.n_virtual:
+            self._check_unique_rows(roots)
+            runs = roots
+        else:
+            self._check_unique(roots, "")
+            runs = [roots]
+        stack: list[tuple[int, int]] = []
+        for run in runs:
+            if type(run) is range:  # virtual rows: roots without children
+                i = len(def_of)
+                def_of.extend(run)
+                parents.extend([-1] * len(run))
+                first_out[run.start : run.stop] = range(i, i + len(run))
+                continue
+            if type(run) is list:
+                stack.extend((r, -1) for r in reversed(run))
+            else:
+                stack.append((run, -1))
+            self._order_from(stack, def_of, parents, first_out, kids_of)
+        self.first_out = first_out
+        return def_of, parents
+
+    def _check_unique_rows(self, roots: list[Any]) -> None:
+        """Top-level names unique, virtual rows among them (a duplicate is reported by the
+        reading of the whole text)."""
+        names = [self.defs[r].name for r in roots if type(r) is not range]
+        n = len(names) + self.n_virtual
+        if len(set(names).union(self.rows.names)) != n:
+            raise RowsDeclined("duplicate top-level names")
+
+    def _order_from(
+        self,
+        stack: list[tuple[int, int]],
+        def_of: list[int],
+        parents: list[int],
+        first_out: list[int],
+        kids_of: dict[int, list[int]],
+    ) -> None:
+        defs = self.defs
+        protos = self.protos
         while stack:
             d, parent = stack.pop()
             i = len(def_of)
@@ -217,8 +275,6 @@ class _Reader(_Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Findings)
                     kids = kids_of[d] = self._children(d)
             for k in reversed(kids):
                 stack.append((k, i))
-        self.first_out = first_out
-        return def_of, parents
 
     def _frames(
         self,
@@ -235,8 +291,9 @@ class _Reader(_Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Findings)
         self._mesh_sources = FileMeshSource.per_file()
         sources: dict[int, _Where] = {}
         frames: list[Frame] = []
+        row_rec = self._virtual_row if self.n_virtual else None
         for i, d in enumerate(def_of):
-            rec = defs[d]
+            rec = defs[d] if row_rec is None or d < self.row_def0 else row_rec(d)
             src = sources.get(d)
             if src is None:
                 src = sources[d] = _Where(locator, d, ())
@@ -286,14 +343,35 @@ def scene_from_yaml(doc: YamlDoc, base_dir: str | os.PathLike[str]) -> Scene:
     return _read(doc, base_dir, drop_data=False)
 
 
-def _read(doc: YamlDoc, base_dir: str | os.PathLike[str], *, drop_data: bool) -> Scene:
+def _read(
+    doc: YamlDoc, base_dir: str | os.PathLike[str], *, drop_data: bool, rows: Any = None
+) -> Scene:
     # The load makes millions of small objects and no reference cycles: the cyclic
     # collector would only rescan the parsed document over and over.
     with gc_paused():
-        return _Reader(doc, Path(base_dir)).read(drop_data=drop_data)
+        reader = _Reader(doc, Path(base_dir))
+        reader.rows = rows
+        return reader.read(drop_data=drop_data)
 
 
 def load_yaml_scene(path: str | os.PathLike[str]) -> Scene:
-    """Read a YAML scene file; mesh paths in it are relative to its folder."""
-    doc = load_yaml_file(path)
-    return _read(doc, Path(path).parent, drop_data=True)
+    """Read a YAML scene file; mesh paths in it are relative to its folder.
+
+    A big scene whose ``frames`` items are mostly regular TRS mappings has those read
+    straight into arrays (:mod:`.columns`); the Scene is the same. Anything that would be
+    an error there is reported by reading the whole text as usual."""
+    name = os.fspath(path)
+    src = read_source(path)
+    base = Path(path).parent
+    with gc_paused():
+        rows = scan(src, name)
+    if rows is not None:
+        data, rows.data = rows.data, None
+        doc = YamlDoc(data, name, loader="columns", src=src)
+        del data
+        try:
+            return _read(doc, base, drop_data=True, rows=rows)
+        except (XformtreeError, RowsDeclined):
+            pass  # the whole text's reading says what is wrong, as it always does
+        del doc, rows
+    return _read(load_yaml(src, name), base, drop_data=True)

@@ -13,6 +13,8 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ...errors import XformtreeError
 from ...transform.ops import Op
 from .parser import YamlDoc
@@ -77,6 +79,12 @@ class _Locator:
         self.up = [r.up for r in defs]
         self.base = [r.base for r in defs]
         self.idx = [r.idx for r in defs]
+
+    def add_rows(self, index: np.ndarray) -> None:
+        """Virtual rows (defs after the written ones): top-level entries at ``index``."""
+        self.up += [-1] * len(index)
+        self.base += [("frames",)] * len(index)
+        self.idx += index.tolist()
 
     def resolve(self, d: int, rel: tuple[Any, ...]) -> tuple[str, int, int]:
         parts: list[Any] = []
@@ -145,14 +153,37 @@ Sequence.register(_Where)
 
 
 class _Col:
-    """Numbers of one TRS field collected over samples (static frames and keys)."""
+    """Numbers of one TRS field collected over samples (static frames and keys): the
+    values read one by one (``vals``), and optionally one array of values of many samples
+    at once (``bulk``), which follows them (``n_list`` of them) once evaluated."""
 
-    __slots__ = ("samples", "rels", "vals")
+    __slots__ = ("samples", "rels", "vals", "bulk", "n_list")
 
     def __init__(self) -> None:
         self.samples: list[int] = []
         self.rels: list[tuple[Any, ...]] = []
         self.vals: list[Any] = []
+        self.bulk: tuple[np.ndarray, np.ndarray, tuple[Any, ...]] | None = None
+        self.n_list = 0
+
+    def add_bulk(self, samples: np.ndarray, vals: np.ndarray, rel: tuple[Any, ...]) -> None:
+        """The values (m, n) of samples ``samples`` (m,), all at ``rel`` in their defs."""
+        self.bulk = (samples, vals, rel)
+
+    def __bool__(self) -> bool:
+        return bool(self.vals) or self.bulk is not None
+
+    def take_bulk(self, a: np.ndarray) -> np.ndarray:
+        """``a`` (the values read one by one) followed by the bulk values; the bulk
+        samples and rels join the lists."""
+        self.n_list = len(self.vals)
+        if self.bulk is None:
+            return a
+        samples, vals, rel = self.bulk
+        self.bulk = None
+        self.samples = self.samples + samples.tolist()
+        self.rels = self.rels + [rel] * len(samples)
+        return np.concatenate([a, vals]) if len(a) else vals
 
 
 class _Proto:
@@ -192,11 +223,20 @@ class _ReaderBase:
         self.proto_size: dict[str, int] = {}
         self.mesh_paths: dict[str, str] = {}
         self.interpolation = "slerp"  # the document's default for keyed frames
+        # regular items read as columns (rows.py): row r is sample r; virtual rows are
+        # defs row_def0 + r, with no record
+        self.rows: Any = None
+        self.row_virtual = False
+        self.row_def0 = 0
+        self.n_virtual = 0
+        self.top_items: list[Any] = []
 
     def _yp(self, d: int) -> tuple[Any, ...]:
         """The YAML path of def ``d`` (rebuilt on demand: deep nesting stores no long paths)."""
         parts: list[Any] = []
         defs = self.defs
+        if d >= len(defs):  # a virtual row
+            return ("frames", int(self.rows.index[d - self.row_def0]))
         while True:
             rec = defs[d]
             parts.append(rec.idx)
