@@ -96,15 +96,18 @@ def _item_pattern(k: int) -> re.Pattern[bytes]:
 
 
 def _rows_pattern(width: int) -> re.Pattern[bytes]:
-    """Lines of exactly ``width`` comma-separated numbers (the flow sequences of a column)."""
-    row = rb"[ ]*" + _NUM + rb"[ ]*" + (rb",[ ]*" + _NUM + rb"[ ]*") * (width - 1)
-    return re.compile(rb"(?:" + row + rb"\n)*" + row)
+    """Lines of exactly ``width`` comma-separated numbers (the flow sequences of a column);
+    possessive throughout: one pass, no backtracking."""
+    num = rb"[-+]?+(?:[0-9]++(?:\.[0-9]*+)?+|\.[0-9]++)(?:[eE][-+]?+[0-9]++)?+"
+    row = rb"[ ]*+" + num + rb"[ ]*+" + (rb",[ ]*+" + num + rb"[ ]*+") * (width - 1)
+    return re.compile(rb"(?:" + row + rb"\n)*+" + row)
 
 
 _FRAMES_KEY = re.compile(rb"frames:[ ]*(?:#[^\n]*)?\n")
 _NOTHING = re.compile(rb"(?:[ ]*(?:#[^\n]*)?\n)*")
 _FIRST_ITEM = re.compile(rb"( *)-[ \n]")
-_NEG_ZERO = re.compile(rb"(?<![^ ,\n])-0+(?![^ ,\n])")  # an int -0 is 0, not the float -0.0
+#: An int -0 is 0, not the float -0.0 (in an exponent, e-0 and e0 are the same).
+_NEG_ZERO = re.compile(rb"-0+(?![0-9.eE])")
 
 
 class Rows:
@@ -259,9 +262,9 @@ def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | N
             g.add(row, _present(c[col]), c[col])
         r_present = _present(c[R])
         if r_present.any():
-            orders = c[ORDER]
-            for o in {orders[j] for j in np.flatnonzero(r_present).tolist()}:
-                sel = r_present & _equal(orders, o)
+            orders = np.array(c[ORDER])
+            for o in np.unique(orders[r_present]).tolist():
+                sel = r_present & (orders == o)
                 rot.setdefault(o or b"xyz", _Gather()).add(row, sel, c[R])
         for j in np.flatnonzero(_present(c[PARENT])).tolist():
             rows.refs.append((int(row[j]), c[PARENT][j].decode("ascii")))
@@ -310,10 +313,6 @@ def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | N
 
 def _present(col: tuple[bytes, ...]) -> np.ndarray:
     return np.fromiter(map(len, col), dtype=np.int64, count=len(col)) > 0
-
-
-def _equal(col: tuple[bytes, ...], value: bytes) -> np.ndarray:
-    return np.fromiter((v == value for v in col), dtype=bool, count=len(col))
 
 
 def _names(names: list[bytes]) -> list[str]:
