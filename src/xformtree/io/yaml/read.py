@@ -185,7 +185,7 @@ class _Reader(_Rows, _Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Fi
         inst = rec.instance
         if inst is None and not rec.flat:
             return rec.kids
-        out = (list(self.protos[inst].kids) if inst is not None else []) + rec.kids
+        out = (list(self.protos[inst].kids) if inst is not None else []) + list(rec.kids)
         out += rec.flat or []
         if len(out) > 1:
             self._check_unique(out, f"`{rec.name}`")
