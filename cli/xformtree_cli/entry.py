@@ -1,10 +1,12 @@
 """The console scripts' entry point (``xft``, ``xformtree``): process set-up before any import.
 
 Ctrl-C can come at any moment, also while click, numpy, pxr or trimesh are being imported.
-The first thing the process does is install a SIGINT handler that ends it at once with
-``xformtree: interrupted`` and exit status 130 (nothing has been written yet); once the
-command runs, ``errors.run`` switches to Python's KeyboardInterrupt so that clean-up code
-(temporary outputs removed) runs before the same message and status.
+The package's first statement (``xformtree_cli/__init__.py``, which the console script
+imports before this module) installs a SIGINT handler that ends the process at once with
+``xformtree: interrupted`` and exit status 130 (nothing has been written yet); ``main``
+installs it again for other launchers. Once the command runs, ``errors.run`` switches to
+Python's KeyboardInterrupt so that clean-up code (temporary outputs removed) runs before
+the same message and status.
 
 File descriptors 0-2 that the caller closed (``xft … >&-``) are reopened on the null
 device, so no file the command opens can take their number; the command then reports a
