@@ -73,7 +73,7 @@ class _Evaluation(_Values):
             for i, v in enumerate(col.vals):
                 for j, x in enumerate(v):
                     if _isnum(x) and abs(x) > 1e308:
-                        d = self.sample_def[col.samples[i]]
+                        d = self._def_of_sample(col.samples[i])
                         r = col.rels[i] + (j,)
                         raise self._err(
                             d,
@@ -85,7 +85,7 @@ class _Evaluation(_Values):
         fin = np.isfinite(a)
         if not fin.all():
             i, j = _first_true(~fin)
-            d = self.sample_def[col.samples[i]]
+            d = self._def_of_sample(col.samples[i])
             r = col.rels[i] + (j,)
             raise self._err(
                 d, r, f"{_label(r)}: found {_describe(float(a[i, j]))}, expected a finite number"
@@ -99,14 +99,14 @@ class _Evaluation(_Values):
         zero = m == 0
         if zero.any():
             i = int(np.argmax(zero))
-            d = self.sample_def[col.samples[i]]
+            d = self._def_of_sample(col.samples[i])
             r = col.rels[i]
             raise self._err(d, r, f"{_label(r)}: found a zero {what}, expected a non-zero {what}")
         s = a / m[:, None]
         n = np.sqrt(np.einsum("ij,ij->i", s, s))
         length = m * n
         for i in np.flatnonzero(np.abs(length - 1.0) > UNIT_TOL).tolist():
-            d = self.sample_def[col.samples[i]]
+            d = self._def_of_sample(col.samples[i])
             r = col.rels[i]
             self.pending.append(
                 (
@@ -170,9 +170,12 @@ class _Evaluation(_Values):
         samples = np.fromiter((rec.sample for rec in defs), dtype=np.int64, count=len(defs))
         if self.n_virtual:  # virtual row r is sample r
             samples = np.concatenate([samples, np.arange(self.n_virtual, dtype=np.int64)])
-        def_local = np.empty((len(samples), 4, 4))
         has = samples >= 0
-        def_local[has] = M[samples[has]]
+        if n:  # one copy (the rows of ops defs are overwritten below)
+            def_local = M.take(np.where(has, samples, 0), axis=0)
+        else:
+            def_local = np.empty((len(samples), 4, 4))
+        del M
         ops_defs = np.flatnonzero(~has)
         if len(ops_defs):
             lists = [_leaf_ops(defs[d].ops) for d in ops_defs.tolist()]  # type: ignore[arg-type]

@@ -66,7 +66,7 @@ class _Findings(_Values):
             out.append((line, col, _finding(code, message, scene, frame, (file, line, col))))
 
         for d, path, code, message in self.pending:
-            add(code, message, self.first_out[d], path)
+            add(code, message, int(self.first_out[d]), path)
         exists: dict[str, bool] = {}
 
         def missing(mesh: str) -> str | None:
@@ -92,7 +92,7 @@ class _Findings(_Values):
                 add(
                     "missing-mesh",
                     f"mesh file not found: {_show(mesh)} (looked for {_show(full)})",
-                    self.first_out[d],
+                    int(self.first_out[d]),
                     self._yp(d) + ("mesh",),
                 )
         out.sort(key=lambda t: (t[0], t[1]))

@@ -165,9 +165,8 @@ class _Reader(_Rows, _Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Fi
             )
             p.kids = [d for d in range(first, len(self.defs)) if self.defs[d].up < 0]
         if self.rows is not None and self.row_virtual:
-            self.row_def0 = d0 = len(self.defs)
-            self.n_virtual = n = self.rows.n
-            self.sample_def[:n] = range(d0, d0 + n)
+            self.row_def0 = len(self.defs)
+            self.n_virtual = self.rows.n
         self._check_prototype_graph(n_authored)
         roots: list[Any] = self._resolve_parents(n_authored)
         if self.n_virtual:  # no `parent:` anywhere: the top-level items are the roots
@@ -214,7 +213,7 @@ class _Reader(_Rows, _Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Fi
         defs = self.defs
         def_of: list[int] = []
         parents: list[int] = []
-        first_out = [-1] * (len(defs) + self.n_virtual)
+        first_out = np.full(len(defs) + self.n_virtual, -1, dtype=np.int64)
         kids_of: dict[int, list[int]] = {}
         if self.n_virtual:
             self._check_unique_rows(roots)
@@ -228,7 +227,7 @@ class _Reader(_Rows, _Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Fi
                 i = len(def_of)
                 def_of.extend(run)
                 parents.extend([-1] * len(run))
-                first_out[run.start : run.stop] = range(i, i + len(run))
+                first_out[run.start : run.stop] = np.arange(i, i + len(run))
                 continue
             if type(run) is list:
                 stack.extend((r, -1) for r in reversed(run))
@@ -251,7 +250,7 @@ class _Reader(_Rows, _Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Fi
         stack: list[tuple[int, int]],
         def_of: list[int],
         parents: list[int],
-        first_out: list[int],
+        first_out: np.ndarray,
         kids_of: dict[int, list[int]],
     ) -> None:
         defs = self.defs

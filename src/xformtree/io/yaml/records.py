@@ -67,13 +67,14 @@ class _Locator:
     """What a frame's or op's source location needs once the load is over: the document
     and, per def, where it sits (its nested parent, the list holding it, its index)."""
 
-    __slots__ = ("doc", "up", "base", "idx")
+    __slots__ = ("doc", "up", "base", "idx", "rows")
 
     def __init__(self, doc: YamlDoc):
         self.doc = doc
         self.up: list[int] = []
         self.base: list[tuple[Any, ...]] = []
         self.idx: list[int] = []
+        self.rows: np.ndarray | None = None  # virtual rows: their index in `frames`
 
     def freeze(self, defs: list[_Def]) -> None:
         self.up = [r.up for r in defs]
@@ -82,11 +83,12 @@ class _Locator:
 
     def add_rows(self, index: np.ndarray) -> None:
         """Virtual rows (defs after the written ones): top-level entries at ``index``."""
-        self.up += [-1] * len(index)
-        self.base += [("frames",)] * len(index)
-        self.idx += index.tolist()
+        self.rows = index
 
     def resolve(self, d: int, rel: tuple[Any, ...]) -> tuple[str, int, int]:
+        if self.rows is not None and d >= len(self.idx):
+            line, col = self.doc.loc(("frames", int(self.rows[d - len(self.idx)])) + rel)
+            return (self.doc.name, line, col)
         parts: list[Any] = []
         while d >= 0:
             parts.append(self.idx[d])
@@ -181,9 +183,23 @@ class _Col:
             return a
         samples, vals, rel = self.bulk
         self.bulk = None
-        self.samples = self.samples + samples.tolist()
-        self.rels = self.rels + [rel] * len(samples)
+        self.samples = np.concatenate([np.asarray(self.samples, dtype=np.int64), samples])
+        self.rels = _Rels(self.rels, rel)  # type: ignore[assignment]
         return np.concatenate([a, vals]) if len(a) else vals
+
+
+class _Rels:
+    """The rels of a column whose values read one by one are followed by bulk values, all
+    at one ``rel`` (no list entry per bulk value)."""
+
+    __slots__ = ("head", "rel")
+
+    def __init__(self, head: list[tuple[Any, ...]], rel: tuple[Any, ...]):
+        self.head = head
+        self.rel = rel
+
+    def __getitem__(self, i: int) -> tuple[Any, ...]:
+        return self.head[i] if i < len(self.head) else self.rel
 
 
 class _Proto:
@@ -230,6 +246,12 @@ class _ReaderBase:
         self.row_def0 = 0
         self.n_virtual = 0
         self.top_items: list[Any] = []
+
+    def _def_of_sample(self, s: int) -> int:
+        """The def whose TRS sample ``s`` is (rows' samples come first)."""
+        if self.n_virtual and s < self.n_virtual:
+            return self.row_def0 + int(s)
+        return self.sample_def[s]
 
     def _yp(self, d: int) -> tuple[Any, ...]:
         """The YAML path of def ``d`` (rebuilt on demand: deep nesting stores no long paths)."""

@@ -55,10 +55,11 @@ class _Rows:
         refs = dict(rows.refs)
         virtual = not refs and not any(type(e) is dict and "parent" in e for e in frames)
         self.row_virtual = virtual
-        masks = rows.mask().tolist()
-        meshes = dict(rows.meshes)
-        names = rows.names
-        index = rows.index.tolist()
+        if not virtual:
+            masks = rows.mask().tolist()
+            meshes = dict(rows.meshes)
+            names = rows.names
+            index = rows.index.tolist()
         items: list[Any] = []
         runs = iter(rows.runs)
         at = 0
