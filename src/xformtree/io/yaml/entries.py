@@ -277,7 +277,9 @@ class _Entries(_Trs):
                     f"{_label(pre)} has no `time`: expected a number (keys in increasing time)",
                 )
             t = key["time"]
-            if type(t) is not float or t - t != 0:  # not a finite float: check it properly
+            if type(t) is int and -(1 << 1000) < t < 1 << 1000:
+                t = float(t)
+            elif type(t) is not float or t - t != 0:  # not a finite float: check it properly
                 t = self._num(t, self._yp(d) + pre + ("time",), f"{_label(pre)}.time")
             if times and not t > times[-1]:
                 raise self._err(

@@ -17,6 +17,9 @@ from ...transform.ops import Op, euler_quat_about_xyz, ops_matrices, trs_matrice
 from .records import _Col, _Where
 from .schema import UNIT_TOL, _describe, _first_true, _fmt, _isnum, _label, _Values
 
+#: Defs whose TRS matrices are computed at once (bounds the temporaries of a big scene).
+_SLICE = 1 << 16
+
 
 def _trs_ops(t: Any, rot: Op | None, s: Any, p: Any) -> list[Op]:
     """``ops.trs_ops`` for values that are tuples of floats already (the same
@@ -119,9 +122,10 @@ class _Evaluation(_Values):
             )
         return s / n[:, None]
 
-    def _evaluate(self) -> tuple[np.ndarray, dict[int, Track]]:
-        """Local matrices of every def (TRS in one vectorized call) and tracks. The defs'
-        op lists are made later, by :meth:`_def_ops`, only when a frame's ops are asked."""
+    def _evaluate(self, def_of: np.ndarray) -> tuple[np.ndarray, dict[int, Track]]:
+        """The static local matrix of each output frame (the def ``def_of[i]``; TRS in
+        vectorized calls) and the tracks of keyed defs. The defs' op lists are made
+        later, by :meth:`_def_ops`, only when a frame's ops are asked."""
         defs = self.defs
         n = len(self.sample_def)
         T = np.zeros((n, 3))
@@ -164,31 +168,40 @@ class _Evaluation(_Values):
                 unit, np.asarray(self.angles), degrees=True
             )
             rvals[("a",)] = unit
-        with np.errstate(over="ignore", invalid="ignore"):  # non-finite results: error below
-            M = trs_matrices(T, Q, S, P) if n else np.empty((0, 4, 4))
-
         samples = np.fromiter((rec.sample for rec in defs), dtype=np.int64, count=len(defs))
         if self.n_virtual:  # virtual row r is sample r
             samples = np.concatenate([samples, np.arange(self.n_virtual, dtype=np.int64)])
-        has = samples >= 0
-        if n:  # one copy (the rows of ops defs are overwritten below)
-            def_local = M.take(np.where(has, samples, 0), axis=0)
-        else:
-            def_local = np.empty((len(samples), 4, 4))
-        del M
-        ops_defs = np.flatnonzero(~has)
-        if len(ops_defs):
-            lists = [_leaf_ops(defs[d].ops) for d in ops_defs.tolist()]  # type: ignore[arg-type]
-            def_local[ops_defs] = ops_matrices(lists)
-        bad = ~np.isfinite(def_local).all(axis=(1, 2))
+        # Row i of the result is def defs_at[i]: the output order itself when every def
+        # is output once (no instancing), so that no second copy of them all is made.
+        order = np.asarray(def_of, dtype=np.int64)
+        once = len(order) == len(samples) and bool(
+            (np.bincount(order, minlength=len(samples)) == 1).all()
+        )
+        defs_at = order if once else np.arange(len(samples))
+        at = samples[defs_at]
+        has = at >= 0
+        local = np.empty((len(at), 4, 4))
+        if n:  # each def's first sample, in slices (bounded temporaries)
+            at = np.where(has, at, 0)
+            with np.errstate(over="ignore", invalid="ignore"):  # non-finite: error below
+                for a in range(0, len(at), _SLICE):
+                    s = at[a : a + _SLICE]
+                    local[a : a + _SLICE] = trs_matrices(T[s], Q[s], S[s], P[s])
+        ops_rows = np.flatnonzero(~has)
+        if len(ops_rows):
+            lists = [_leaf_ops(defs[d].ops) for d in defs_at[ops_rows].tolist()]  # type: ignore[arg-type]
+            local[ops_rows] = ops_matrices(lists)
+        bad = ~np.isfinite(local).all(axis=(1, 2))
         if bad.any():
-            d = int(np.argmax(bad))
+            d = int(defs_at[bad].min())
             raise self._err(
                 d,
                 (),
-                f"frame `{defs[d].name}`: its local matrix is not finite "
+                f"frame `{self._def_name(d)}`: its local matrix is not finite "
                 "(the numbers overflow): expected numbers of moderate size",
             )
+        if not once:
+            local = local[order]
 
         tracks: dict[int, Track] = {}
         for d, rec in enumerate(defs):
@@ -204,7 +217,7 @@ class _Evaluation(_Values):
                     pivot=P[sl].copy() if mask & 8 else None,
                     interpolation=interpolation,
                 )
-        return def_local, tracks
+        return local, tracks
 
     def _def_ops(self) -> list[list[Op]]:
         """Each def's ops (for ``explain``): its op list, or its TRS keys as ops with the
@@ -227,7 +240,7 @@ class _Evaluation(_Values):
         append = def_ops.append
         trs = [(rec.form, rec.sample, rec.mask) for rec in defs]
         if self.n_virtual:
-            masks = self.rows.mask().tolist()
+            masks = self._row_masks.tolist()
             trs += [("trs", r, masks[r]) for r in range(self.n_virtual)]
         for d, (form, s, mask) in enumerate(trs):
             if form == "ops":

@@ -56,7 +56,7 @@ def _finding(code: str, message: str, scene: Scene, frame: int, where: tuple) ->
 class _Findings(_Values):
     """Places ``pending`` findings and looks for missing mesh files."""
 
-    def _findings(self, scene: Scene, def_of: list[int]) -> list[Finding]:
+    def _findings(self, scene: Scene, def_of: Any) -> list[Finding]:
         """Load-time findings (missing meshes, non-unit quaternions and axes), by location."""
         out: list[tuple[int, int, Finding]] = []
         file = self.file

@@ -23,6 +23,28 @@ from .schema import (
     _vec_ok,
 )
 
+_ROTATE_1 = frozenset(("rotate_x", "rotate_y", "rotate_z"))
+
+
+def _plain_value(kind: str, v: Any) -> Any:
+    """The value of a translate, rotate_* or scale op written as finite plain numbers
+    (what :meth:`_OpLists._op_value` would return), or None for anything else: the full
+    checks (and their errors) then decide."""
+    try:
+        if kind in _OP_VEC3:
+            if _vec_ok(v, 3):
+                out = (float(v[0]), float(v[1]), float(v[2]))
+                if out[0] - out[0] == 0 and out[1] - out[1] == 0 and out[2] - out[2] == 0:
+                    return out
+        elif kind in _ROTATE_1:
+            if _isnum(v):
+                f = float(v)
+                if f - f == 0:
+                    return f
+    except OverflowError:
+        pass
+    return None
+
 
 class _OpLists(_Values):
     """Parses `ops` lists (their source locations lazy, see :class:`~.records._Where`)."""
@@ -53,6 +75,12 @@ class _OpLists(_Values):
             top[2] = i + 1
             el = items[i]
             ep = p + (i,)
+            if type(el) is dict and len(el) == 1:  # the common op: one kind, plain numbers
+                ((kind, v),) = el.items()
+                value = _plain_value(kind, v)
+                if value is not None:
+                    built.append(Op(kind, value, source=self._src(ep)))
+                    continue
             lab = _label(ep[len(lpath) - 1 :])
             if type(el) is not dict or not el:
                 raise self._at(

@@ -75,36 +75,38 @@ class _Reader(_Rows, _Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Fi
         needs the parents and locals only).
         ``drop_data``: the document is the reader's own, its data is not needed after the
         structure pass (freed before the matrices and frames are made)."""
-        def_of, parents = self.structure()
+        lists = self.structure()
+        # as arrays: a million frames' ints as Python objects would take ~70 MB
+        def_of = np.asarray(lists[0], dtype=np.int64)
+        parents = np.asarray(lists[1], dtype=np.int64)
+        del lists
         if drop_data:
             self.doc.drop_data()
-        def_local, tracks = self._evaluate()
-        if def_of:
-            static_local = def_local[np.asarray(def_of, dtype=np.int64)]
-        else:
-            static_local = np.empty((0, 4, 4))
-        del def_local
+        static_local, tracks = self._evaluate(def_of)
         defs = self.defs
-        keyed = [i for i, d in enumerate(def_of) if d in tracks] if tracks else []
+        if tracks:
+            keyed = np.flatnonzero(np.isin(def_of, np.fromiter(tracks, dtype=np.int64))).tolist()
+        else:
+            keyed = []
 
         def make_frames() -> list[Frame]:  # on first use of scene.frames
             with gc_paused():
-                return self._frames(def_of, parents, self._def_ops(), tracks)
+                return self._frames(def_of.tolist(), parents.tolist(), self._def_ops(), tracks)
 
         names = [rec.name for rec in defs]
         if self.n_virtual:
             names += self.rows.names
         scene = Scene.from_names(
-            [names[d] for d in def_of],
+            [names[d] for d in def_of.tolist()],
             parents,
             static_local,
-            keyed={i: tracks[def_of[i]] for i in keyed},
+            keyed={i: tracks[int(def_of[i])] for i in keyed},
             make_frames=make_frames,
             up_axis=self.up_axis,
             meters_per_unit=self.meters_per_unit,
             source=self.file,
         )
-        del names
+        del names, static_local
         scene.findings = self._findings(scene, def_of)  # paths of the frames concerned only
         self.locator.freeze(self.defs)
         if self.n_virtual:

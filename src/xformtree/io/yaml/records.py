@@ -247,6 +247,9 @@ class _ReaderBase:
         self.n_virtual = 0
         self.top_items: list[Any] = []
 
+    def _def_name(self, d: int) -> str:
+        return self.rows.names[d - self.row_def0] if d >= len(self.defs) else self.defs[d].name
+
     def _def_of_sample(self, s: int) -> int:
         """The def whose TRS sample ``s`` is (rows' samples come first)."""
         if self.n_virtual and s < self.n_virtual:

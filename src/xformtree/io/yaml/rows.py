@@ -125,6 +125,10 @@ class _Rows:
             at[r] = np.arange(len(r))
             keys.append(("o",))
         self._row_rot = (keys, code, at)
+        self._row_masks = rows.mask()
+        # the columns hold the values now
+        rows.translate = rows.orient = rows.scale = rows.pivot = None
+        rows.rotate = {}
 
     def _row_rot_ref(self, s: int) -> tuple[Any, int, tuple[str, ...]]:
         """``rot_ref`` of row sample ``s``: (group key, index in the group's values, rel);
