@@ -241,6 +241,8 @@ def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | N
         c = list(zip(*found, strict=True))
         other = c[OTHER]
         regular = np.fromiter(map(len, other), dtype=np.int64, count=len(other)) == 0
+        if item == 0 and 2 * int(regular.sum()) < len(found):
+            return None  # mostly other items: the split would not pay
         row = np.cumsum(regular) - 1 + rows.n
         index.append(np.flatnonzero(regular) + item)
         prev = 0

@@ -21,15 +21,23 @@ or chain length. Frame paths are not built at load time: the Scene keeps the nam
 joins a path up the parent chain when asked (a chain d levels deep would hold O(d²)
 characters of paths: ~3·10^10 for 100,000 levels).
 
+Big flat scenes: :func:`load_yaml_scene` first tries :mod:`.columns`, which reads the
+regular TRS items of the top-level ``frames`` list straight into arrays and leaves the rest
+of the document to the YAML loader; the reader takes those rows as whole columns
+(:mod:`.rows`: no record per row when no entry has a ``parent:``). The Scene is the same
+either way; anything the reader would refuse there is reported by reading the whole text
+as usual (errors and their locations are the exact reader's).
+
 The reader's parts, one module each (mixed into :class:`_Reader`, sharing the state of
-:class:`~.records._ReaderBase`): :mod:`.schema` (keys, names, single values),
-:mod:`.entries` and :mod:`.trs` (frame entries and their TRS keys), :mod:`.op_lists`,
+:class:`~.records._ReaderBase`): :mod:`.rows` (columns of regular items), :mod:`.schema`
+(keys, names, single values), :mod:`.entries` and :mod:`.trs` (frame entries and their TRS keys), :mod:`.op_lists`,
 :mod:`.prototypes` (instancing, prototype cycles), :mod:`.parents` (flat ``parent:``
 references), :mod:`.evaluate` (numbers -> matrices) and :mod:`.findings`.
 """
 
 from __future__ import annotations
 
+import gc
 import os
 from pathlib import Path
 from typing import Any
@@ -91,7 +99,9 @@ class _Reader(_Rows, _Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Fi
 
         def make_frames() -> list[Frame]:  # on first use of scene.frames
             with gc_paused():
-                return self._frames(def_of.tolist(), parents.tolist(), self._def_ops(), tracks)
+                frames = self._frames(def_of.tolist(), parents.tolist(), self._def_ops(), tracks)
+                _promote_survivors()
+                return frames
 
         names = [rec.name for rec in defs]
         if self.n_virtual:
@@ -352,7 +362,21 @@ def _read(
     with gc_paused():
         reader = _Reader(doc, Path(base_dir))
         reader.rows = rows
-        return reader.read(drop_data=drop_data)
+        scene = reader.read(drop_data=drop_data)
+        _promote_survivors()
+        return scene
+
+
+def _promote_survivors() -> None:
+    """Move every object the collector tracks to its oldest generation, uncollected.
+
+    A load makes millions of objects with the collector paused; the first collection
+    after it would examine all of them as young objects (about half the time of a load
+    of 10^5 frames), only to find no cycle. ``freeze`` then ``unfreeze`` moves them at
+    no cost (skipped if the process keeps frozen objects of its own)."""
+    if gc.get_freeze_count() == 0:
+        gc.freeze()
+        gc.unfreeze()
 
 
 def load_yaml_scene(path: str | os.PathLike[str]) -> Scene:
@@ -366,6 +390,7 @@ def load_yaml_scene(path: str | os.PathLike[str]) -> Scene:
     base = Path(path).parent
     with gc_paused():
         rows = scan(src, name)
+        _promote_survivors()
     if rows is not None:
         data, rows.data = rows.data, None
         doc = YamlDoc(data, name, loader="columns", src=src)

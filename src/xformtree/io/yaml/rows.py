@@ -64,34 +64,41 @@ class _Rows:
         runs = iter(rows.runs)
         at = 0
         defs = self.defs
-        for e in frames:
-            if e is Rows.RUN:
-                r0, r1 = next(runs)
-                at += r1 - r0
-                if virtual:
-                    items.append(range(r0, r1))
-                    continue
-                new = _RowDef.__new__
-                for r in range(r0, r1):
-                    rec = new(_RowDef)
-                    rec.name = names[r]
-                    rec.idx = index[r]
-                    rec.ref = refs.get(r)
-                    rec.mesh = meshes.get(r)
-                    rec.sample = r
-                    rec.mask = masks[r]
-                    rec.fp = -1
-                    rec.flat = None
-                    d = len(defs)
-                    self.sample_def[r] = d  # type: ignore[attr-defined]
-                    defs.append(rec)
-                    self.top_defs.append(d)  # type: ignore[attr-defined]
-                    items.append(d)
+        top_defs: list[int] = self.top_defs  # type: ignore[attr-defined]
+        others: list[Any] = []  # consecutive other entries, read in one call
+        for e in [*frames, Rows.RUN]:
+            if e is not Rows.RUN:
+                others.append(e)
                 continue
-            d = len(defs)
-            self._read_entries([e], ("frames",), None, top=True, first=at)  # type: ignore[attr-defined]
-            items.append(d)
-            at += 1
+            if others:
+                k = len(top_defs)
+                self._read_entries(others, ("frames",), None, top=True, first=at)  # type: ignore[attr-defined]
+                items += top_defs[k:]
+                at += len(others)
+                others = []
+            r0, r1 = next(runs, (0, 0))
+            if r0 == r1:
+                continue
+            at += r1 - r0
+            if virtual:
+                items.append(range(r0, r1))
+                continue
+            new = _RowDef.__new__
+            for r in range(r0, r1):
+                rec = new(_RowDef)
+                rec.name = names[r]
+                rec.idx = index[r]
+                rec.ref = refs.get(r)
+                rec.mesh = meshes.get(r)
+                rec.sample = r
+                rec.mask = masks[r]
+                rec.fp = -1
+                rec.flat = None
+                d = len(defs)
+                self.sample_def[r] = d  # type: ignore[attr-defined]
+                defs.append(rec)
+                top_defs.append(d)
+                items.append(d)
         self.top_items = items
         self._row_columns(rows)
         return len(defs)
