@@ -30,9 +30,10 @@ as usual (errors and their locations are the exact reader's).
 
 The reader's parts, one module each (mixed into :class:`_Reader`, sharing the state of
 :class:`~.records._ReaderBase`): :mod:`.rows` (columns of regular items), :mod:`.schema`
-(keys, names, single values), :mod:`.entries` and :mod:`.trs` (frame entries and their TRS keys), :mod:`.op_lists`,
-:mod:`.prototypes` (instancing, prototype cycles), :mod:`.parents` (flat ``parent:``
-references), :mod:`.evaluate` (numbers -> matrices) and :mod:`.findings`.
+(keys, names, single values), :mod:`.entries` and :mod:`.trs` (frame entries and their
+TRS keys), :mod:`.op_lists`, :mod:`.prototypes` (instancing, prototype cycles),
+:mod:`.parents` (flat ``parent:`` references), :mod:`.evaluate` (numbers -> matrices)
+and :mod:`.findings`.
 """
 
 from __future__ import annotations
