@@ -47,8 +47,11 @@ from .parser import FAST_MIN_BYTES, load_yaml
 
 __all__ = ["Rows", "scan"]
 
-#: Text parsed per regular-expression call (bounded, so its match tuples stay small).
+#: Text parsed per regular-expression call (bounded, so its match tuples stay small);
+#: the first call looks at FIRST_BYTES, and the split is given up if most items there
+#: are not regular.
 CHUNK_BYTES = 4 << 20
+FIRST_BYTES = 256 << 10
 
 _WORDS = rb"(?:null|Null|NULL|true|True|TRUE|false|False|FALSE)[ \n]"
 _ID = rb"[A-Za-z_][A-Za-z0-9_]*"
@@ -230,8 +233,9 @@ def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | N
     a = start
     while a < end:
         b = end
-        if end - a > CHUNK_BYTES * 3 // 2:
-            n = next_item.search(src, a + CHUNK_BYTES, end)
+        size = FIRST_BYTES if item == 0 else CHUNK_BYTES  # a first look decides quickly
+        if end - a > size * 3 // 2:
+            n = next_item.search(src, a + size, end)
             if n is not None:
                 b = n.start() + 1
         found = pattern.findall(src, a, b)
