@@ -61,14 +61,15 @@ class _Entries(_Trs):
     # ---- frame entries ---------------------------------------------------------------------
 
     def _read_entries(
-        self, entries: list, base: tuple[Any, ...], proto: str | None, *, top: bool
+        self, entries: list, base: tuple[Any, ...], proto: str | None, *, top: bool, first: int = 0
     ) -> int:
         """Parse a list of frame entries and all their nested children (depth-first,
-        preorder, with an explicit stack); returns the number of defs made so far."""
+        preorder, with an explicit stack); returns the number of defs made so far.
+        ``first``: the index of ``entries[0]`` in the list at ``base``."""
         defs = self.defs
         parse = self._parse_frame
         work: list[tuple[Any, int, int, bool]] = [
-            (entries[i], i, -1, top) for i in range(len(entries) - 1, -1, -1)
+            (entries[i], first + i, -1, top) for i in range(len(entries) - 1, -1, -1)
         ]
         while work:
             e, i, up, is_top = work.pop()
@@ -276,7 +277,9 @@ class _Entries(_Trs):
                     f"{_label(pre)} has no `time`: expected a number (keys in increasing time)",
                 )
             t = key["time"]
-            if type(t) is not float or t - t != 0:  # not a finite float: check it properly
+            if type(t) is int and -(1 << 1000) < t < 1 << 1000:
+                t = float(t)
+            elif type(t) is not float or t - t != 0:  # not a finite float: check it properly
                 t = self._num(t, self._yp(d) + pre + ("time",), f"{_label(pre)}.time")
             if times and not t > times[-1]:
                 raise self._err(

@@ -17,6 +17,9 @@ from ...transform.ops import Op, euler_quat_about_xyz, ops_matrices, trs_matrice
 from .records import _Col, _Where
 from .schema import UNIT_TOL, _describe, _first_true, _fmt, _isnum, _label, _Values
 
+#: Defs whose TRS matrices are computed at once (bounds the temporaries of a big scene).
+_SLICE = 1 << 16
+
 
 def _trs_ops(t: Any, rot: Op | None, s: Any, p: Any) -> list[Op]:
     """``ops.trs_ops`` for values that are tuples of floats already (the same
@@ -64,7 +67,7 @@ class _Evaluation(_Values):
         """The collected vectors as an (m, n) float array; the first non-finite element (or
         integer too large for a float) is an error at that element."""
         if not col.vals:
-            return np.empty((0, n))
+            return col.take_bulk(np.empty((0, n)))
         try:  # one flat pass: several times faster than np.array on a list of lists
             a = np.fromiter(
                 chain.from_iterable(col.vals), dtype=np.float64, count=n * len(col.vals)
@@ -73,7 +76,7 @@ class _Evaluation(_Values):
             for i, v in enumerate(col.vals):
                 for j, x in enumerate(v):
                     if _isnum(x) and abs(x) > 1e308:
-                        d = self.sample_def[col.samples[i]]
+                        d = self._def_of_sample(col.samples[i])
                         r = col.rels[i] + (j,)
                         raise self._err(
                             d,
@@ -85,12 +88,12 @@ class _Evaluation(_Values):
         fin = np.isfinite(a)
         if not fin.all():
             i, j = _first_true(~fin)
-            d = self.sample_def[col.samples[i]]
+            d = self._def_of_sample(col.samples[i])
             r = col.rels[i] + (j,)
             raise self._err(
                 d, r, f"{_label(r)}: found {_describe(float(a[i, j]))}, expected a finite number"
             )
-        return a
+        return col.take_bulk(a)  # bulk values are finite (see columns.py)
 
     def _unit_rows(self, col: _Col, a: np.ndarray, what: str, code: str) -> np.ndarray:
         """Rows of ``a`` normalized (extreme lengths rescaled first); zero rows are an error,
@@ -99,14 +102,14 @@ class _Evaluation(_Values):
         zero = m == 0
         if zero.any():
             i = int(np.argmax(zero))
-            d = self.sample_def[col.samples[i]]
+            d = self._def_of_sample(col.samples[i])
             r = col.rels[i]
             raise self._err(d, r, f"{_label(r)}: found a zero {what}, expected a non-zero {what}")
         s = a / m[:, None]
         n = np.sqrt(np.einsum("ij,ij->i", s, s))
         length = m * n
         for i in np.flatnonzero(np.abs(length - 1.0) > UNIT_TOL).tolist():
-            d = self.sample_def[col.samples[i]]
+            d = self._def_of_sample(col.samples[i])
             r = col.rels[i]
             self.pending.append(
                 (
@@ -119,9 +122,10 @@ class _Evaluation(_Values):
             )
         return s / n[:, None]
 
-    def _evaluate(self) -> tuple[np.ndarray, dict[int, Track]]:
-        """Local matrices of every def (TRS in one vectorized call) and tracks. The defs'
-        op lists are made later, by :meth:`_def_ops`, only when a frame's ops are asked."""
+    def _evaluate(self, def_of: np.ndarray) -> tuple[np.ndarray, dict[int, Track]]:
+        """The static local matrix of each output frame (the def ``def_of[i]``; TRS in
+        vectorized calls) and the tracks of keyed defs. The defs' op lists are made
+        later, by :meth:`_def_ops`, only when a frame's ops are asked."""
         defs = self.defs
         n = len(self.sample_def)
         T = np.zeros((n, 3))
@@ -133,7 +137,7 @@ class _Evaluation(_Values):
         self._channels: list[tuple[list[int], np.ndarray] | None] = []
         for col, arr in ((self.T, T), (self.S, S), (self.P, P)):
             got = None
-            if col.vals:
+            if col:
                 a = self._array(col, 3)
                 col.vals = []  # the authored lists are not needed any more
                 arr[np.asarray(col.samples, dtype=np.int64)] = a
@@ -150,13 +154,13 @@ class _Evaluation(_Values):
             Q[np.asarray(col.samples, dtype=np.int64)] = q
             rvals[key] = a
         self._rvals = rvals
-        if self.orient.vals:
+        if self.orient:
             col = self.orient
             unit = self._unit_rows(col, self._array(col, 4), "quaternion", "non-unit-quaternion")
             col.vals = []
             Q[np.asarray(col.samples, dtype=np.int64)] = unit
             rvals[("o",)] = unit
-        if self.axis.vals:
+        if self.axis:
             col = self.axis
             unit = self._unit_rows(col, self._array(col, 3), "axis", "non-unit-axis")
             col.vals = []
@@ -164,26 +168,40 @@ class _Evaluation(_Values):
                 unit, np.asarray(self.angles), degrees=True
             )
             rvals[("a",)] = unit
-        with np.errstate(over="ignore", invalid="ignore"):  # non-finite results: error below
-            M = trs_matrices(T, Q, S, P) if n else np.empty((0, 4, 4))
-
         samples = np.fromiter((rec.sample for rec in defs), dtype=np.int64, count=len(defs))
-        def_local = np.empty((len(defs), 4, 4))
-        has = samples >= 0
-        def_local[has] = M[samples[has]]
-        ops_defs = np.flatnonzero(~has)
-        if len(ops_defs):
-            lists = [_leaf_ops(defs[d].ops) for d in ops_defs.tolist()]  # type: ignore[arg-type]
-            def_local[ops_defs] = ops_matrices(lists)
-        bad = ~np.isfinite(def_local).all(axis=(1, 2))
+        if self.n_virtual:  # virtual row r is sample r
+            samples = np.concatenate([samples, np.arange(self.n_virtual, dtype=np.int64)])
+        # Row i of the result is def defs_at[i]: the output order itself when every def
+        # is output once (no instancing), so that no second copy of them all is made.
+        order = np.asarray(def_of, dtype=np.int64)
+        once = len(order) == len(samples) and bool(
+            (np.bincount(order, minlength=len(samples)) == 1).all()
+        )
+        defs_at = order if once else np.arange(len(samples))
+        at = samples[defs_at]
+        has = at >= 0
+        local = np.empty((len(at), 4, 4))
+        if n:  # each def's first sample, in slices (bounded temporaries)
+            at = np.where(has, at, 0)
+            with np.errstate(over="ignore", invalid="ignore"):  # non-finite: error below
+                for a in range(0, len(at), _SLICE):
+                    s = at[a : a + _SLICE]
+                    local[a : a + _SLICE] = trs_matrices(T[s], Q[s], S[s], P[s])
+        ops_rows = np.flatnonzero(~has)
+        if len(ops_rows):
+            lists = [_leaf_ops(defs[d].ops) for d in defs_at[ops_rows].tolist()]  # type: ignore[arg-type]
+            local[ops_rows] = ops_matrices(lists)
+        bad = ~np.isfinite(local).all(axis=(1, 2))
         if bad.any():
-            d = int(np.argmax(bad))
+            d = int(defs_at[bad].min())
             raise self._err(
                 d,
                 (),
-                f"frame `{defs[d].name}`: its local matrix is not finite "
+                f"frame `{self._def_name(d)}`: its local matrix is not finite "
                 "(the numbers overflow): expected numbers of moderate size",
             )
+        if not once:
+            local = local[order]
 
         tracks: dict[int, Track] = {}
         for d, rec in enumerate(defs):
@@ -199,7 +217,7 @@ class _Evaluation(_Values):
                     pivot=P[sl].copy() if mask & 8 else None,
                     interpolation=interpolation,
                 )
-        return def_local, tracks
+        return local, tracks
 
     def _def_ops(self) -> list[list[Op]]:
         """Each def's ops (for ``explain``): its op list, or its TRS keys as ops with the
@@ -220,15 +238,18 @@ class _Evaluation(_Values):
         locator = self.locator
         def_ops: list[list[Op]] = []
         append = def_ops.append
-        for d, rec in enumerate(defs):
-            if rec.form == "ops":
-                append(rec.ops)  # type: ignore[arg-type]
+        trs = [(rec.form, rec.sample, rec.mask) for rec in defs]
+        if self.n_virtual:
+            masks = self._row_masks.tolist()
+            trs += [("trs", r, masks[r]) for r in range(self.n_virtual)]
+        for d, (form, s, mask) in enumerate(trs):
+            if form == "ops":
+                append(defs[d].ops)  # type: ignore[arg-type]
                 continue
-            s = rec.sample
-            mask = rec.mask
             rop = None
             if mask & 2:
-                key, i, rel = rot_ref[s]
+                ref = rot_ref[s]
+                key, i, rel = ref if ref is not None else self._row_rot_ref(s)
                 tag = key[0]
                 src = _Where(locator, d, rel)
                 if tag == "r":

@@ -59,7 +59,7 @@ def _finding(code: str, message: str, scene: Scene, frame: int, where: tuple) ->
 class _Findings(_Values):
     """Places ``pending`` findings and looks for missing mesh files."""
 
-    def _findings(self, scene: Scene, def_of: list[int]) -> list[Finding]:
+    def _findings(self, scene: Scene, def_of: Any) -> list[Finding]:
         """Load-time findings (missing meshes, non-unit quaternions and axes), by location."""
         out: list[tuple[int, int, Finding]] = []
         file = self.file
@@ -69,7 +69,7 @@ class _Findings(_Values):
             out.append((line, col, _finding(code, message, scene, frame, (file, line, col))))
 
         for d, path, code, message in self.pending:
-            add(code, message, self.first_out[d], path)
+            add(code, message, int(self.first_out[d]), path)
         exists: dict[str, bool] = {}
 
         def missing(mesh: str) -> str | None:
@@ -87,12 +87,15 @@ class _Findings(_Values):
                     p.first_use,
                     ("prototypes", p.name, "mesh"),
                 )
-        for d, rec in enumerate(self.defs):
-            if rec.mesh is not None and (full := missing(rec.mesh)) is not None:
+        meshes = [(d, rec.mesh) for d, rec in enumerate(self.defs) if rec.mesh is not None]
+        if self.n_virtual:
+            meshes += [(self.row_def0 + r, mesh) for r, mesh in self.rows.meshes]
+        for d, mesh in meshes:
+            if (full := missing(mesh)) is not None:
                 add(
                     "missing-mesh",
-                    f"mesh file not found: {_show(rec.mesh)} (looked for {_show(full)})",
-                    self.first_out[d],
+                    f"mesh file not found: {_show(mesh)} (looked for {_show(full)})",
+                    int(self.first_out[d]),
                     self._yp(d) + ("mesh",),
                 )
         out.sort(key=lambda t: (t[0], t[1]))

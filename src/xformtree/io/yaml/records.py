@@ -13,6 +13,8 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ...errors import XformtreeError
 from ...transform.ops import Op
 from .parser import YamlDoc
@@ -65,20 +67,28 @@ class _Locator:
     """What a frame's or op's source location needs once the load is over: the document
     and, per def, where it sits (its nested parent, the list holding it, its index)."""
 
-    __slots__ = ("doc", "up", "base", "idx")
+    __slots__ = ("doc", "up", "base", "idx", "rows")
 
     def __init__(self, doc: YamlDoc):
         self.doc = doc
         self.up: list[int] = []
         self.base: list[tuple[Any, ...]] = []
         self.idx: list[int] = []
+        self.rows: np.ndarray | None = None  # virtual rows: their index in `frames`
 
     def freeze(self, defs: list[_Def]) -> None:
         self.up = [r.up for r in defs]
         self.base = [r.base for r in defs]
         self.idx = [r.idx for r in defs]
 
+    def add_rows(self, index: np.ndarray) -> None:
+        """Virtual rows (defs after the written ones): top-level entries at ``index``."""
+        self.rows = index
+
     def resolve(self, d: int, rel: tuple[Any, ...]) -> tuple[str, int, int]:
+        if self.rows is not None and d >= len(self.idx):
+            line, col = self.doc.loc(("frames", int(self.rows[d - len(self.idx)])) + rel)
+            return (self.doc.name, line, col)
         parts: list[Any] = []
         while d >= 0:
             parts.append(self.idx[d])
@@ -145,14 +155,51 @@ Sequence.register(_Where)
 
 
 class _Col:
-    """Numbers of one TRS field collected over samples (static frames and keys)."""
+    """Numbers of one TRS field collected over samples (static frames and keys): the
+    values read one by one (``vals``), and optionally one array of values of many samples
+    at once (``bulk``), which follows them (``n_list`` of them) once evaluated."""
 
-    __slots__ = ("samples", "rels", "vals")
+    __slots__ = ("samples", "rels", "vals", "bulk", "n_list")
 
     def __init__(self) -> None:
         self.samples: list[int] = []
         self.rels: list[tuple[Any, ...]] = []
         self.vals: list[Any] = []
+        self.bulk: tuple[np.ndarray, np.ndarray, tuple[Any, ...]] | None = None
+        self.n_list = 0
+
+    def add_bulk(self, samples: np.ndarray, vals: np.ndarray, rel: tuple[Any, ...]) -> None:
+        """The values (m, n) of samples ``samples`` (m,), all at ``rel`` in their defs."""
+        self.bulk = (samples, vals, rel)
+
+    def __bool__(self) -> bool:
+        return bool(self.vals) or self.bulk is not None
+
+    def take_bulk(self, a: np.ndarray) -> np.ndarray:
+        """``a`` (the values read one by one) followed by the bulk values; the bulk
+        samples and rels join the lists."""
+        self.n_list = len(self.vals)
+        if self.bulk is None:
+            return a
+        samples, vals, rel = self.bulk
+        self.bulk = None
+        self.samples = np.concatenate([np.asarray(self.samples, dtype=np.int64), samples])
+        self.rels = _Rels(self.rels, rel)  # type: ignore[assignment]
+        return np.concatenate([a, vals]) if len(a) else vals
+
+
+class _Rels:
+    """The rels of a column whose values read one by one are followed by bulk values, all
+    at one ``rel`` (no list entry per bulk value)."""
+
+    __slots__ = ("head", "rel")
+
+    def __init__(self, head: list[tuple[Any, ...]], rel: tuple[Any, ...]):
+        self.head = head
+        self.rel = rel
+
+    def __getitem__(self, i: int) -> tuple[Any, ...]:
+        return self.head[i] if i < len(self.head) else self.rel
 
 
 class _Proto:
@@ -192,11 +239,29 @@ class _ReaderBase:
         self.proto_size: dict[str, int] = {}
         self.mesh_paths: dict[str, str] = {}
         self.interpolation = "slerp"  # the document's default for keyed frames
+        # regular items read as columns (rows.py): row r is sample r; virtual rows are
+        # defs row_def0 + r, with no record
+        self.rows: Any = None
+        self.row_virtual = False
+        self.row_def0 = 0
+        self.n_virtual = 0
+        self.top_items: list[Any] = []
+
+    def _def_name(self, d: int) -> str:
+        return self.rows.names[d - self.row_def0] if d >= len(self.defs) else self.defs[d].name
+
+    def _def_of_sample(self, s: int) -> int:
+        """The def whose TRS sample ``s`` is (rows' samples come first)."""
+        if self.n_virtual and s < self.n_virtual:
+            return self.row_def0 + int(s)
+        return self.sample_def[s]
 
     def _yp(self, d: int) -> tuple[Any, ...]:
         """The YAML path of def ``d`` (rebuilt on demand: deep nesting stores no long paths)."""
         parts: list[Any] = []
         defs = self.defs
+        if d >= len(defs):  # a virtual row
+            return ("frames", int(self.rows.index[d - self.row_def0]))
         while True:
             rec = defs[d]
             parts.append(rec.idx)
