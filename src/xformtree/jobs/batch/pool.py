@@ -86,6 +86,23 @@ def _context() -> Any:
     return multiprocessing.get_context()
 
 
+@contextlib.contextmanager
+def _sigint_held() -> Iterator[None]:
+    """SIGINT blocked while a worker forks: a Ctrl-C then would interrupt the interpreter's
+    at-fork hooks (logging's), which print a traceback and carry on; held, it arrives just
+    after, where it stops the pool as it should."""
+    import signal
+
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 def _worker(conn: Any) -> None:
     """A worker's life: chunks in, events out, until told to stop or the pipe closes.
     Ctrl-C is the parent's business: a worker ends its group (commits the files done)
@@ -93,6 +110,8 @@ def _worker(conn: Any) -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(signal, "pthread_sigmask"):  # started while the parent held SIGINT
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     if hasattr(signal, "SIGPIPE"):  # the parent gone: end quietly
         signal.signal(signal.SIGPIPE, signal.SIG_DFL)
     stopped = False
@@ -143,7 +162,8 @@ class _Pool:
     def start(self) -> _Slot:
         mine, theirs = self.ctx.Pipe(duplex=True)
         process = self.ctx.Process(target=_worker, args=(theirs,), daemon=True)
-        process.start()
+        with _sigint_held():
+            process.start()
         theirs.close()
         slot = _Slot(process, mine)
         self.slots.append(slot)
