@@ -40,6 +40,12 @@ bench: $(STAMP)
 	$(BIN)/python bench/compose.py
 	$(BIN)/python bench/meshes.py
 	$(BIN)/python bench/usd.py
+	$(BIN)/python bench/yaml_load.py
+	$(BIN)/python bench/check.py
+	$(BIN)/python bench/gltf.py
+	$(BIN)/python bench/urdf.py
+	$(BIN)/python bench/batch.py
+	$(BIN)/python bench/mesh_edit.py
 	$(BIN)/python bench/view.py
 
 fuzz: $(STAMP)
