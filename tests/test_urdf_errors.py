@@ -190,3 +190,19 @@ def test_joints_file_yaml_and_json(tmp_path):
     (tmp_path / "bad.json").write_text('{"elbow": "x"}')
     res = xft("world", arm, "--joints", tmp_path / "bad.json")
     assert res.returncode == 1 and "expected a finite number" in res.stderr
+
+
+def test_joints_yaml_is_read_as_yaml_1_2_with_located_errors(tmp_path):
+    """``1e-3`` is a number in YAML 1.2 (a string in YAML 1.1); a syntax error names its
+    line and column; a device is refused instead of read without end."""
+    arm = Path(__file__).parent.parent / "samples" / "arm6.urdf"
+    (tmp_path / "q.yaml").write_text("elbow: 1e-3\n")
+    a = xft("world", arm, "/**/tool0", "--joints", tmp_path / "q.yaml", "--format", "csv")
+    b = xft("world", arm, "/**/tool0", "--joint", "elbow=0.001", "--format", "csv")
+    assert a.returncode == b.returncode == 0, a.stderr
+    assert a.stdout == b.stdout
+    (tmp_path / "bad.yaml").write_text("elbow: [1,\n")
+    res = xft("world", arm, "--joints", tmp_path / "bad.yaml")
+    assert res.returncode == 1 and f"{tmp_path / 'bad.yaml'}:2:1: malformed YAML" in res.stderr
+    res = xft("world", arm, "--joints", "/dev/zero")
+    assert res.returncode == 1 and "not a regular file" in res.stderr

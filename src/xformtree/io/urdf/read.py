@@ -148,30 +148,22 @@ def _ops(j: Joint, value: float | None) -> list[Op]:
 
 def read_joint_file(path: str | os.PathLike[str]) -> dict[str, float]:
     """A YAML or JSON mapping ``joint name -> number`` from ``path`` (located errors)."""
+    from ..yaml.parser import load_yaml, read_source
+
     p = os.fspath(path)
     try:
-        with open(p, "rb") as fh:
-            data = fh.read()
+        data = read_source(p)  # a regular file, bounded
     except OSError as e:
         raise XformtreeError(f"cannot read joint values: {e.strerror}", file=p) from None
-    try:
-        if p.lower().endswith(".json"):
+    if p.lower().endswith(".json"):
+        try:
             doc: Any = json.loads(data)
-        else:
-            import yaml
-
-            doc = yaml.safe_load(data)
-    except json.JSONDecodeError as e:
-        raise XformtreeError(
-            f"malformed JSON: {e.msg}", file=p, line=e.lineno, col=e.colno
-        ) from None
-    except Exception as e:  # yaml.YAMLError, with its mark when it has one
-        mark = getattr(e, "problem_mark", None)
-        line = mark.line + 1 if mark is not None else None
-        col = mark.column + 1 if mark is not None else None
-        raise XformtreeError(
-            f"malformed YAML: {getattr(e, 'problem', e)}", file=p, line=line, col=col
-        ) from None
+        except json.JSONDecodeError as e:
+            raise XformtreeError(
+                f"malformed JSON: {e.msg}", file=p, line=e.lineno, col=e.colno
+            ) from None
+    else:  # YAML 1.2, as scenes are read (1e-3 is a number), with located errors
+        doc = load_yaml(data, p).data
     if not isinstance(doc, dict):
         raise XformtreeError("expected a mapping of joint names to numbers", file=p)
     out: dict[str, float] = {}
