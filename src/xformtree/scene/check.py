@@ -200,27 +200,11 @@ def _missing_sources(scene: Scene, table: OpTable | None) -> list[Finding]:
     says have a mesh."""
     if table is not None and table.meshes_checked:
         return []
-    if table is None or table.mesh_frames is None:
-        from .findings import missing_meshes
+    from .findings import missing_meshes
 
-        reported = {id(f) for f in scene.findings}
-        extra = [f for f in missing_meshes(scene) if id(f) not in reported]
-    else:
-        named = {f.frame for f in scene.findings if f.code == "missing-mesh"}
-        seen: set[int] = set()
-        extra = []
-        for i in table.mesh_frames.tolist():
-            frame = scene.frame(i)
-            m = frame.mesh
-            if m is None or id(m) in seen:
-                continue
-            seen.add(id(m))
-            if frame.path in named or m.exists():
-                continue
-            file, line, col = frame.source or (scene.source, None, None)
-            extra.append(
-                Finding("missing-mesh", f"mesh not found: {m.label}", frame.path, file, line, col)
-            )
+    frames = None if table is None or table.mesh_frames is None else table.mesh_frames.tolist()
+    reported = {id(f) for f in scene.findings}
+    extra = [f for f in missing_meshes(scene, frames) if id(f) not in reported]
     return [_finding("error", f.code, f.message, f.frame, f.file, f.line, f.col) for f in extra]
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -47,14 +48,16 @@ class Finding:
         }
 
 
-def missing_meshes(scene: Scene) -> list[Finding]:
+def missing_meshes(scene: Scene, frames: Iterable[int] | None = None) -> list[Finding]:
     """A "missing-mesh" finding for every frame whose mesh source does not exist: the
     reader's own findings (located where the mesh is authored) and, for sources no finding
-    names, one at the first frame that uses it."""
+    names, one at the first frame that uses it. ``frames``: look only at these frame
+    indices (the ones known to have a mesh), in order; None: every frame."""
     found = [f for f in scene.findings if f.code == "missing-mesh"]
     named = {f.frame for f in found}
     seen: set[int] = set()
-    for frame in scene.frames:
+    chosen = scene.frames if frames is None else (scene.frame(i) for i in frames)
+    for frame in chosen:
         m = frame.mesh
         if m is None or id(m) in seen:
             continue
