@@ -14,6 +14,14 @@ import trimesh
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
+#: Public glTF files the asset tests edit (attribution in data/SOURCES.md).
+DATA = Path(__file__).parent / "data"
+ASSETS = DATA / "assets"
+MESHES = DATA / "meshes" / "real"
+ACME = MESHES / "donmccurdy/glTF-Transform/packages/cli/test/in/ACMEBox.gltf"
+PINS = MESHES / "mikedh/trimesh/models/pins.glb"
+NO_INDICES = MESHES / "mikedh/trimesh/models/no_indices_3storybuilding.glb"
+
 _DT = {5126: "<f4", 5123: "<u2", 5125: "<u4", 5121: "<u1", 5122: "<i2"}
 _N = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
 

@@ -16,6 +16,10 @@ import pytest
 import trimesh
 
 from gltf_hand import (
+    ACME,
+    ASSETS,
+    NO_INDICES,
+    PINS,
     accessor,
     assert_same_points,
     image_bytes,
@@ -28,12 +32,6 @@ from hand import rx, rz, sc, tr
 from xformtree.assets import edit_asset, plan_losses
 from xformtree.errors import XformtreeError
 
-DATA = Path(__file__).parent / "data"
-ASSETS = DATA / "assets"
-MESHES = DATA / "meshes" / "real"
-ACME = MESHES / "donmccurdy/glTF-Transform/packages/cli/test/in/ACMEBox.gltf"
-PINS = MESHES / "mikedh/trimesh/models/pins.glb"
-NO_INDICES = MESHES / "mikedh/trimesh/models/no_indices_3storybuilding.glb"
 STATIC = [
     ASSETS / "BoxTextured.glb",
     ASSETS / "BoxInterleaved.glb",

@@ -17,6 +17,10 @@ import numpy as np
 import pytest
 
 from gltf_hand import (
+    ACME,
+    ASSETS,
+    NO_INDICES,
+    PINS,
     assert_close_rel,
     buffer_bytes,
     document,
@@ -29,13 +33,6 @@ from gltf_hand import (
 from hand import rx, sc, tr
 from xformtree.assets import edit_asset, plan_losses
 from xformtree.errors import XformtreeError
-
-DATA = Path(__file__).parent / "data"
-ASSETS = DATA / "assets"
-MESHES = DATA / "meshes" / "real"
-ACME = MESHES / "donmccurdy/glTF-Transform/packages/cli/test/in/ACMEBox.gltf"
-PINS = MESHES / "mikedh/trimesh/models/pins.glb"
-NO_INDICES = MESHES / "mikedh/trimesh/models/no_indices_3storybuilding.glb"
 
 FILES = [
     ASSETS / "BoxTextured.glb",

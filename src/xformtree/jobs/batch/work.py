@@ -158,8 +158,8 @@ def _write_options(
 
 
 def edits_whole(task: FileTask) -> bool:
-    """A glTF or USD file written in its own format, edited whole (unless bake mode was
-    not asked for and the file is converted)."""
+    """A file of a format :func:`xformtree.assets.edit_asset` edits (glTF, USD, OBJ, PLY,
+    STL, OFF) written in its own format: edited whole, not converted."""
     from ...assets import EDITABLE_EXTENSIONS
 
     ext = Path(task.input).suffix.lower()
