@@ -6,7 +6,7 @@ import contextlib
 import gc
 from collections.abc import Iterator
 
-__all__ = ["gc_paused"]
+__all__ = ["gc_paused", "promote_survivors"]
 
 
 @contextlib.contextmanager
@@ -23,3 +23,17 @@ def gc_paused() -> Iterator[None]:
     finally:
         if enabled:
             gc.enable()
+
+
+def promote_survivors() -> None:
+    """Move every object the collector tracks to its oldest generation, uncollected.
+
+    A load makes millions of objects with the collector paused; the first collection
+    after it would examine all of them as young objects (for a big scene, up to half the
+    time of its load), only to find no cycle: they live as long as the scene. ``freeze``
+    then ``unfreeze`` moves them at no cost; cycles elsewhere are still collected by the
+    next full collection. Skipped if the process keeps frozen objects of its own (an
+    ``unfreeze`` would release them)."""
+    if gc.get_freeze_count() == 0:
+        gc.freeze()
+        gc.unfreeze()

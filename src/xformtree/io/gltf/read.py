@@ -26,7 +26,6 @@ missing, required extensions this reader does not know.
 
 from __future__ import annotations
 
-import gc
 import os
 from typing import Any
 
@@ -37,7 +36,7 @@ from ...errors import XformtreeError
 from ...scene.model import Finding, Frame, Scene
 from ...scene.op_table import OpTable
 from ...transform.ops import Op, trs_matrices
-from ..gcpause import gc_paused
+from ..gcpause import gc_paused, promote_survivors
 from .animation import AnimationSet, Channel, read_channels
 from .document import GltfDocument, read_document
 from .mesh import GltfMeshSource
@@ -360,12 +359,7 @@ def load_gltf_scene(
     docstring). ``scene`` and ``animation`` pick a scene / animation by index or name."""
     with gc_paused():  # the JSON and the frame lists are many containers and no cycles
         scene_ = _load(path, scene, animation)
-        # Straight to the oldest generation: the young-generation pass that would
-        # otherwise follow the pause would scan every container just made, and find no
-        # garbage (they live as long as the scene). Cycles left elsewhere are still
-        # collected, by the next full collection.
-        gc.freeze()
-        gc.unfreeze()
+        promote_survivors()
     return scene_
 
 

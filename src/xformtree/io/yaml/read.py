@@ -38,7 +38,6 @@ and :mod:`.findings`.
 
 from __future__ import annotations
 
-import gc
 import os
 from pathlib import Path
 from typing import Any
@@ -50,7 +49,7 @@ from ...mesh.sources import FileMeshSource
 from ...scene.model import Frame, Scene, _LazyFrame
 from ...transform.keyframes import Track
 from ...transform.ops import Op
-from ..gcpause import gc_paused
+from ..gcpause import gc_paused, promote_survivors
 from .columns import scan
 from .entries import _Entries
 from .evaluate import _Evaluation
@@ -101,7 +100,7 @@ class _Reader(_Rows, _Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Fi
         def make_frames() -> list[Frame]:  # on first use of scene.frames
             with gc_paused():
                 frames = self._frames(def_of.tolist(), parents.tolist(), self._def_ops(), tracks)
-                _promote_survivors()
+                promote_survivors()
                 return frames
 
         names = [rec.name for rec in defs]
@@ -365,20 +364,8 @@ def _read(
         reader = _Reader(doc, Path(base_dir))
         reader.rows = rows
         scene = reader.read(drop_data=drop_data)
-        _promote_survivors()
+        promote_survivors()
         return scene
-
-
-def _promote_survivors() -> None:
-    """Move every object the collector tracks to its oldest generation, uncollected.
-
-    A load makes millions of objects with the collector paused; the first collection
-    after it would examine all of them as young objects (about half the time of a load
-    of 10^5 frames), only to find no cycle. ``freeze`` then ``unfreeze`` moves them at
-    no cost (skipped if the process keeps frozen objects of its own)."""
-    if gc.get_freeze_count() == 0:
-        gc.freeze()
-        gc.unfreeze()
 
 
 def load_yaml_scene(path: str | os.PathLike[str]) -> Scene:
@@ -392,7 +379,7 @@ def load_yaml_scene(path: str | os.PathLike[str]) -> Scene:
     base = Path(path).parent
     with gc_paused():
         rows = scan(src, name)
-        _promote_survivors()
+        promote_survivors()
     if rows is not None:
         data, rows.data = rows.data, None
         doc = YamlDoc(data, name, loader="columns", src=src)
