@@ -21,6 +21,7 @@ last) with :mod:`xformtree.io.atomic`.
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
@@ -53,24 +54,27 @@ def _check_matrix(matrix: ArrayLike, det: bool = True) -> np.ndarray:
     return m
 
 
-def _run(
-    src: Path,
-    dst: Path,
-    matrix: ArrayLike,
-    *,
-    mode: Mode | None,
-    time: float | None,
-    flatten: bool,
-    metrics: dict[str, Any] | None,
-    metrics_only: bool,
-    strict: bool,
-    animation: int | str,
-    write: bool,
-    opts: atomic.WriteOptions,
-) -> EditResult:
+@dataclass(frozen=True)
+class _Edit:
+    """How one file is edited (the keyword arguments of :func:`edit_asset`), and whether
+    it is written (False: :func:`plan_losses`)."""
+
+    mode: Mode | None
+    time: float | None
+    flatten: bool
+    metrics: dict[str, Any] | None
+    metrics_only: bool
+    strict: bool
+    animation: int | str
+    write: bool
+    opts: atomic.WriteOptions
+
+
+def _run(src: Path, dst: Path, matrix: ArrayLike, e: _Edit) -> EditResult:
     ext = src.suffix.lower()
     # mesh files: a relative singularity test, then whether the 32-bit result collapses
     m = _check_matrix(matrix, det=ext not in _MESH_EXTENSIONS)
+    mode, time, flatten, strict, write = e.mode, e.time, e.flatten, e.strict, e.write
     if mode is None:
         mode = "bake" if ext in _MESH_EXTENSIONS else "root"
     if mode not in ("root", "bake"):
@@ -84,21 +88,7 @@ def _run(
         raise XformtreeError("the output would overwrite its input", file=str(dst))
     log = LossLog()
     if ext in GLTF_EXTENSIONS:
-        outputs = _gltf(
-            src,
-            dst,
-            m,
-            mode,
-            time,
-            flatten,
-            metrics,
-            metrics_only,
-            strict,
-            animation,
-            write,
-            opts,
-            log,
-        )
+        outputs = _gltf(src, dst, m, mode, e, log)
     elif ext in USD_EXTENSIONS:
         from .usd_root import usd_edit
 
@@ -109,12 +99,12 @@ def _run(
             log,
             mode=mode,
             time=time,
-            metrics=metrics,
-            metrics_only=metrics_only,
+            metrics=e.metrics,
+            metrics_only=e.metrics_only,
             flatten=flatten,
             strict=strict,
             write=write,
-            opts=opts,
+            opts=e.opts,
         )
     elif ext in _MESH_EXTENSIONS:
         from .mesh_edit import mesh_edit
@@ -123,7 +113,7 @@ def _run(
             log.note("time ignored: the file has no animation")
         if flatten:
             log.note("flatten ignored: the file has no hierarchy")
-        outputs = mesh_edit(src, dst, m, log, mode=mode, strict=strict, write=write, opts=opts)
+        outputs = mesh_edit(src, dst, m, log, mode=mode, strict=strict, write=write, opts=e.opts)
     else:
         raise XformtreeError(
             f"not an asset format this edit knows ({ext or 'no extension'}): expected "
@@ -140,27 +130,14 @@ def _run(
     )
 
 
-def _gltf(
-    src: Path,
-    dst: Path,
-    m: np.ndarray,
-    mode: Mode,
-    time: float | None,
-    flatten: bool,
-    metrics: dict[str, Any] | None,
-    metrics_only: bool,
-    strict: bool,
-    animation: int | str,
-    write: bool,
-    opts: atomic.WriteOptions,
-    log: LossLog,
-) -> list[Path]:
+def _gltf(src: Path, dst: Path, m: np.ndarray, mode: Mode, e: _Edit, log: LossLog) -> list[Path]:
     from .gltf_doc import mesh_counts, read_gltf, write_gltf
 
+    time, flatten = e.time, e.flatten
     doc = read_gltf(src)
     if not doc.gltf.get("meshes"):
         log.note("the file has no mesh")
-    if metrics:
+    if e.metrics:
         log.note(
             "glTF has no up-axis or unit metadata (always +Y up, metres): applied as a transform"
         )
@@ -175,12 +152,12 @@ def _gltf(
     else:
         from .gltf_bake import bake_edit
 
-        bake_edit(doc, m, log, time=time, flatten=flatten, animation=animation)
-    raise_if_strict(log.losses, strict, str(src))
+        bake_edit(doc, m, log, time=time, flatten=flatten, animation=e.animation)
+    raise_if_strict(log.losses, e.strict, str(src))
     log.counts = mesh_counts(doc)
-    if not write:
+    if not e.write:
         return [dst]
-    return write_gltf(doc, dst, opts)
+    return write_gltf(doc, dst, e.opts)
 
 
 def edit_asset(
@@ -212,20 +189,8 @@ def edit_asset(
     XformtreeError and nothing is written. ``animation``: which glTF animation ``time``
     samples. Returns the outputs written, the named losses and notes.
     """
-    return _run(
-        Path(src),
-        Path(dst),
-        matrix,
-        mode=mode,
-        time=time,
-        flatten=flatten,
-        metrics=metrics,
-        metrics_only=metrics_only,
-        strict=strict,
-        animation=animation,
-        write=True,
-        opts=write_options,
-    )
+    edit = _Edit(mode, time, flatten, metrics, metrics_only, strict, animation, True, write_options)
+    return _run(Path(src), Path(dst), matrix, edit)
 
 
 def plan_losses(
@@ -242,19 +207,9 @@ def plan_losses(
     """What :func:`edit_asset` would keep and lose, without writing anything (a dry run):
     ``outputs`` is empty; an edit that would be refused raises the same error."""
     src = Path(src)
-    result = _run(
-        src,
-        src,
-        matrix,
-        mode=mode,
-        time=time,
-        flatten=flatten,
-        metrics=metrics,
-        metrics_only=metrics_only,
-        strict=False,
-        animation=animation,
-        write=False,
-        opts=_DEFAULT_WRITE,
+    edit = _Edit(
+        mode, time, flatten, metrics, metrics_only, False, animation, False, _DEFAULT_WRITE
     )
+    result = _run(src, src, matrix, edit)
     result.outputs = []
     return result
