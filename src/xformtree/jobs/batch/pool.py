@@ -14,12 +14,20 @@ Chunks shrink as the work runs out (a quarter of what is left per worker, at mos
 :data:`CHUNK_MAX` files) so the workers finish together. On Linux the workers are forked
 (they inherit the readers the parent imported, see :func:`preload`); elsewhere, or when
 the parent runs threads, they start with Python's default method and import anew.
+
+Tasks wait in two queues: *light* ones (glTF edited whole: numpy only) and *heavy* ones
+(pxr or trimesh). When there are both, the first worker is forked before the heavy
+readers are imported and starts on light tasks while the parent imports them (~0.3 s of
+pxr that would otherwise hold every worker back); the later workers inherit them and
+take heavy tasks first. A worker without the readers never gets a heavy task: when only
+heavy ones are left, a fresh fork takes its place (a fork costs far less than an import).
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
+import math
 import time
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
@@ -37,6 +45,7 @@ CHUNK_MAX = 16
 #: What a file whose worker died gets as its error (after the input path).
 CRASHED = "the worker process died on this file (a crash?)"
 _USD = {".usd", ".usda", ".usdc", ".usdz"}
+_PXR = ("pxr.Usd", "pxr.UsdGeom", "pxr.Sdf")
 _RETRIES = 2  # a file is tried again this often when its worker dies between files
 
 
@@ -49,17 +58,20 @@ def _failed(task: FileTask, why: str) -> FileResult:
     return FileResult(task.index, task.input, task.output, "failed", error=f"{task.input}: {why}")
 
 
+def _modules_of(task: FileTask) -> tuple[str, ...]:
+    """The third-party readers one task needs (see :func:`heavy_modules`)."""
+    usd = Path(task.input).suffix.lower() in _USD or f".{task.fmt}" in _USD
+    mesh = not edits_whole(task) or (
+        task.transform.needs_bounds and Path(task.input).suffix.lower() not in _USD
+    )
+    return (_PXR if usd else ()) + (("trimesh",) if mesh else ())
+
+
 def heavy_modules(tasks: Sequence[FileTask]) -> list[str]:
     """The third-party readers ``tasks`` need: pxr for a USD input or output; trimesh for
     a file read or written through the mesh formats (not a glTF or USD file edited whole,
     unless its pivot needs the bounds of its meshes)."""
-    usd = any(Path(t.input).suffix.lower() in _USD or f".{t.fmt}" in _USD for t in tasks)
-    mesh = any(
-        not edits_whole(t)
-        or (t.transform.needs_bounds and Path(t.input).suffix.lower() not in _USD)
-        for t in tasks
-    )
-    return (["pxr.Usd", "pxr.UsdGeom", "pxr.Sdf"] if usd else []) + (["trimesh"] if mesh else [])
+    return list(dict.fromkeys(m for t in tasks for m in _modules_of(t)))
 
 
 def preload(tasks: Sequence[FileTask]) -> None:
@@ -147,6 +159,7 @@ class _Slot:
     chunk: dict[int, FileTask] = dataclasses.field(default_factory=dict)  # sent, no result
     current: int | None = None  # the file it is on (None: idle or committing)
     since: float = 0.0
+    light: bool = False  # forked before the heavy readers were imported: light tasks only
 
 
 class _Pool:
@@ -156,7 +169,9 @@ class _Pool:
         self.record = record
         self.size = workers
         self.slots: list[_Slot] = []
-        self.pending: deque[FileTask] = deque()
+        self.light: deque[FileTask] = deque()  # tasks that need no third-party reader
+        self.heavy: deque[FileTask] = deque()  # tasks that need pxr or trimesh
+        self.loaded = False  # the heavy readers are imported here (forks inherit them)
         self.tries: dict[int, int] = {}
 
     def start(self) -> _Slot:
@@ -165,17 +180,25 @@ class _Pool:
         with _sigint_held():
             process.start()
         theirs.close()
-        slot = _Slot(process, mine)
+        slot = _Slot(process, mine, light=not self.loaded)
         self.slots.append(slot)
         return slot
 
-    def feed(self, slot: _Slot) -> None:
-        """Give an idle worker its next chunk (or tell it to stop)."""
-        if not self.pending:
+    def feed(self, slot: _Slot, size: int | None = None) -> None:
+        """Give an idle worker its next chunk (or tell it to stop). A worker forked
+        before the heavy readers were imported takes light tasks only: when none is
+        left but heavy ones are, a fresh fork (with the readers) takes its place, which
+        costs far less than importing them again."""
+        queue = self.heavy if self.heavy and not slot.light else self.light
+        if not queue:
             self.retire(slot, None)
+            if self.heavy and self.loaded:
+                self.feed(self.start())
             return
-        size = max(1, min(CHUNK_MAX, len(self.pending) // (4 * self.size)))
-        chunk = [self.pending.popleft() for _ in range(min(size, len(self.pending)))]
+        if size is None:
+            left = len(self.light) + len(self.heavy)
+            size = max(1, min(CHUNK_MAX, left // (4 * self.size)))
+        chunk = [queue.popleft() for _ in range(min(size, len(queue)))]
         slot.chunk = {t.index: t for t in chunk}
         slot.current = None
         with contextlib.suppress(OSError):  # a worker just died: its sentinel tells
@@ -231,8 +254,9 @@ class _Pool:
             if not task.output_existed:  # a group cut mid-commit may have renamed it
                 task = dataclasses.replace(task, overwrite=True, skip_existing=False)
             back.append(task)
-        self.pending.extendleft(reversed(back))
-        if self.pending and len(self.slots) < self.size:
+        for task in reversed(back):
+            (self.heavy if _modules_of(task) else self.light).appendleft(task)
+        if (self.light or self.heavy) and len(self.slots) < self.size:
             self.feed(self.start())
 
     def overdue(self, now: float) -> list[_Slot]:
@@ -249,8 +273,20 @@ class _Pool:
     def run(self, tasks: Sequence[FileTask]) -> None:
         from multiprocessing.connection import wait
 
-        self.pending.extend(tasks)
-        for _ in range(min(self.size, len(tasks))):
+        for task in tasks:
+            (self.heavy if _modules_of(task) else self.light).append(task)
+        workers = min(self.size, len(tasks))
+        early = 0
+        if self.light and self.heavy and workers > 1:
+            early = min(workers - 1, math.ceil(workers * len(self.light) / len(tasks)))
+        # The first workers start on light tasks while this process imports the heavy
+        # readers, which the others inherit: their first chunk covers that import.
+        preload(())
+        for _ in range(early):
+            self.feed(self.start(), size=max(1, len(self.light) // (2 * early)))
+        preload(self.heavy)
+        self.loaded = True
+        for _ in range(workers - early):
             self.feed(self.start())
         while self.slots:
             handles = [s.conn for s in self.slots] + [s.process.sentinel for s in self.slots]
@@ -300,7 +336,6 @@ def run_pool(
 ) -> None:
     """Process ``tasks`` in ``workers`` worker processes; ``record(result)`` for each file
     as it is committed (in completion order). ``timeout``: seconds one file may take."""
-    preload(tasks)
     pool = _Pool(max(1, workers), timeout, record)
     with _pipes_raise():
         try:
