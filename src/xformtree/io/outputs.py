@@ -36,32 +36,44 @@ __all__ = [
 PathLike = str | os.PathLike[str]
 
 
-def _key(path: PathLike) -> tuple[Any, ...]:
-    try:
-        st = os.stat(path)
-    except OSError:
-        return ("path", os.path.realpath(path))
-    return ("id", st.st_dev, st.st_ino)
-
-
 class ReadFiles:
     """The files a job reads, to be recognised through any alias (see the module text)."""
 
     def __init__(self, paths: Iterable[PathLike] = ()) -> None:
         self._keys: dict[tuple[Any, ...], str] = {}
+        self._folders: dict[str, str] = {}  # folder -> its real path (one job's planning)
         self.add(paths)
+
+    def _realpath(self, path: PathLike) -> str:
+        """``os.path.realpath``, the folder part resolved once per folder (planning a
+        batch asks for thousands of files in a few folders)."""
+        head, tail = os.path.split(os.fspath(path))
+        if tail in ("", ".", ".."):
+            return os.path.realpath(path)
+        folder = self._folders.get(head)
+        if folder is None:
+            folder = self._folders[head] = os.path.realpath(head or ".")
+        full = os.path.join(folder, tail)
+        return os.path.realpath(full) if os.path.islink(full) else full
+
+    def _key(self, path: PathLike) -> tuple[Any, ...]:
+        try:
+            st = os.stat(path)
+        except OSError:
+            return ("path", self._realpath(path))
+        return ("id", st.st_dev, st.st_ino)
 
     def add(self, paths: Iterable[PathLike]) -> None:
         for p in paths:
-            self._keys.setdefault(_key(p), os.fspath(p))
+            self._keys.setdefault(self._key(p), os.fspath(p))
             if os.path.exists(p):  # also by real path: a name that a later write could create
-                self._keys.setdefault(("path", os.path.realpath(p)), os.fspath(p))
+                self._keys.setdefault(("path", self._realpath(p)), os.fspath(p))
 
     def which(self, path: PathLike) -> str | None:
         """The read file that ``path`` is (by identity or real path), else None."""
-        hit = self._keys.get(_key(path))
+        hit = self._keys.get(self._key(path))
         if hit is None:
-            hit = self._keys.get(("path", os.path.realpath(path)))
+            hit = self._keys.get(("path", self._realpath(path)))
         return hit
 
     def __len__(self) -> int:
