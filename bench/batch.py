@@ -32,7 +32,8 @@ test: on a shared machine the numbers are noisy, and -j 2 cannot scale when the 
 core is busy; the load average is printed with the results, and so is what two processes
 gain over one on a pure-Python loop in the same rounds (the machine's own ceiling), and
 the -j 2 speed-up two free cores would give by the CPU seconds of the runs (-j 1's over
-the part -j 2 cannot split, start-up, planning and pxr's import, plus half the rest).
+the part -j 2 cannot split, start-up, planning and pxr's import, plus half the rest;
+conservative: on a mixed run the first worker edits glTF files while pxr is imported).
 """
 
 from __future__ import annotations
