@@ -10,6 +10,7 @@ the workers between files: only complete outputs, no temporary, no process left.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -158,3 +159,43 @@ def test_ctrl_c_mid_run_stops_the_workers_and_leaves_complete_outputs(tmp_path):
     assert 4 <= len(finals) < N_FILES
     for path in finals:
         check_output(path, inputs[str(path.relative_to(out).with_suffix(".ply"))])
+
+
+def test_workers_end_when_the_parent_alone_is_killed(tmp_path):
+    """SIGKILL to the parent only (its workers are not signalled): the workers see their
+    pipes close and end within seconds instead of running or waiting forever; what they
+    leave is complete outputs and hidden temporaries only."""
+    src, out = tmp_path / "in", tmp_path / "out"
+    inputs = make_inputs(src)
+    proc = subprocess.Popen(
+        batch_cmd(src, out, "-j", "2"),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and proc.poll() is None:
+            if out.exists() and len(finals_and_temps(out)[0]) >= 2:
+                break
+            time.sleep(0.01)
+        assert proc.poll() is None, "the batch ended before it was killed: make it longer"
+        proc.kill()
+        proc.wait(timeout=30)
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            try:
+                os.killpg(proc.pid, 0)  # a worker is still in the group
+            except ProcessLookupError:
+                break
+            time.sleep(0.05)
+        else:
+            pytest.fail("the workers outlived their parent by 20 s")
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+    finals, temps = finals_and_temps(out)
+    assert len(finals) < N_FILES
+    for path in finals:
+        check_output(path, inputs[str(path.relative_to(out).with_suffix(".ply"))])
+    assert all(t.name.startswith(".") for t in temps)

@@ -95,3 +95,56 @@ def test_two_jobs_write_what_one_job_writes(tmp_path):
         assert [r.status for r in results] == ["ok"] * 10
         trees.append({p.name: p.read_bytes() for p in sorted(out.iterdir())})
     assert trees[0] == trees[1] and len(trees[0]) == 10
+
+
+#: Runs the installed CLI's entry point as ``xft`` (its signal handling included), with a
+#: Ctrl-C sent from inside the import of pxr.Usd: the module ``interrupting`` (on the path
+#: given) signals this process and takes a second, inside the import machinery.
+LAUNCH = """
+import importlib, sys
+sys.path.insert(0, sys.argv.pop(1))
+real = importlib.import_module
+def import_module(name, *args, **kwargs):
+    if name == "pxr.Usd":
+        real("interrupting")
+    return real(name, *args, **kwargs)
+importlib.import_module = import_module
+sys.argv[0] = "xft"
+from xformtree_cli.entry import main
+main()
+"""
+INTERRUPTING = """import os, signal, time
+os.kill(os.getpid(), signal.SIGINT)
+time.sleep(1.0)
+"""
+
+
+def test_ctrl_c_while_pxr_is_imported_stops_the_running_worker_cleanly(tmp_path):
+    """The first worker edits glTF files while the parent imports pxr; a Ctrl-C inside that
+    import stops the pool (exit 130, one line): the worker commits what it finished and
+    exits with the parent; nothing partial, nothing written afterwards."""
+    import json
+    import subprocess
+    import sys
+    import time
+
+    import pygltflib
+
+    src = _folder(tmp_path, 200, 20)
+    mods = tmp_path / "mods"
+    mods.mkdir()
+    (mods / "interrupting.py").write_text(INTERRUPTING)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-c", LAUNCH, str(mods), "batch", str(src), "-o", str(out),
+           "--mode", "root", "-j", "2", "--no-progress"]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 130, proc.stderr
+    assert proc.stderr == "xformtree: interrupted\n"
+    time.sleep(0.5)  # a worker left running would still be writing
+    written = sorted(p.name for p in out.rglob("*") if p.is_file())
+    time.sleep(0.5)
+    assert sorted(p.name for p in out.rglob("*") if p.is_file()) == written
+    assert written and all(n.startswith("g") and n.endswith(".glb") for n in written), written
+    for name in written:  # complete files, the edit applied
+        doc = pygltflib.GLTF2().load(str(out / name))
+        assert len(doc.nodes) > 0 and json.loads(doc.to_json())

@@ -100,9 +100,10 @@ def _context() -> Any:
 
 @contextlib.contextmanager
 def _sigint_held() -> Iterator[None]:
-    """SIGINT blocked while a worker forks: a Ctrl-C then would interrupt the interpreter's
-    at-fork hooks (logging's), which print a traceback and carry on; held, it arrives just
-    after, where it stops the pool as it should."""
+    """SIGINT blocked while a worker forks or the parent imports a heavy reader with
+    workers running: a Ctrl-C inside the interpreter's at-fork hooks (logging's) prints a
+    traceback and carries on, one inside an import ends the process at once (the workers
+    would go on without it); held, it arrives just after, where it stops the pool."""
     import signal
 
     if not hasattr(signal, "pthread_sigmask"):
@@ -115,11 +116,18 @@ def _sigint_held() -> Iterator[None]:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
-def _worker(conn: Any) -> None:
+def _worker(conn: Any, inherited: Sequence[int] = ()) -> None:
     """A worker's life: chunks in, events out, until told to stop or the pipe closes.
     Ctrl-C is the parent's business: a worker ends its group (commits the files done)
-    when the parent says stop, instead of dying mid-file."""
+    when the parent says stop, instead of dying mid-file. ``inherited``: the parent's ends
+    of the pipes (this worker's and the others'), closed here: each pipe is then held by
+    its worker and the parent only, so when the parent dies its workers see it and end."""
+    import os
     import signal
+
+    for fd in inherited:
+        with contextlib.suppress(OSError):
+            os.close(fd)
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if hasattr(signal, "pthread_sigmask"):  # started while the parent held SIGINT
@@ -176,7 +184,9 @@ class _Pool:
 
     def start(self) -> _Slot:
         mine, theirs = self.ctx.Pipe(duplex=True)
-        process = self.ctx.Process(target=_worker, args=(theirs,), daemon=True)
+        forked = self.ctx.get_start_method() == "fork"
+        inherited = [c.fileno() for c in [mine, *(s.conn for s in self.slots)]] if forked else []
+        process = self.ctx.Process(target=_worker, args=(theirs, inherited), daemon=True)
         with _sigint_held():
             process.start()
         theirs.close()
@@ -284,7 +294,8 @@ class _Pool:
         preload(())
         for _ in range(early):
             self.feed(self.start(), size=max(1, len(self.light) // (2 * early)))
-        preload(self.heavy)
+        with _sigint_held() if early else contextlib.nullcontext():
+            preload(self.heavy)
         self.loaded = True
         for _ in range(workers - early):
             self.feed(self.start())
