@@ -241,7 +241,7 @@ def test_apply_and_real_glb_commands(tmp_path: Path) -> None:
             for m in f.mesh_source.load():
                 v = np.c_[m.vertices, np.ones(len(m.vertices))] @ hand[n].T
                 expected.append(v[:, :3])
-    got = trimesh.load(tmp_path / "out" / "pins.glb", force="scene").dump(concatenate=True)
+    got = trimesh.load(tmp_path / "out" / "pins.glb", force="scene").to_geometry()
     want = np.concatenate(expected)
     assert len(got.vertices) == len(want)
     np.testing.assert_allclose(np.sort(got.vertices, axis=0), np.sort(want, axis=0), atol=1e-3)
