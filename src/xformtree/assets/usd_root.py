@@ -55,16 +55,15 @@ def matrix_from_gf(g: Any) -> Array:
 def _open_stage(src: Path) -> Any:
     from pxr import Tf, Usd
 
-    from ..io.usd.layers import read_layers
+    from ..io.usd.layers import stage_layers
 
-    layers = read_layers(str(src))  # refuses time rates <= 0 before any time query
     try:
         stage = Usd.Stage.Open(str(src))
     except Tf.ErrorException as e:
         raise XformtreeError(f"USD cannot open the stage: {e}", file=str(src)) from None
     if stage is None:
         raise XformtreeError("USD cannot open the stage", file=str(src))
-    del layers  # the stage holds them now
+    stage_layers(stage)  # refuses time rates <= 0 before any time query
     return stage
 
 

@@ -1,15 +1,16 @@
-"""A stage's layers read with Sdf before the stage is composed.
+"""A stage's layers, checked once the stage is open and before any time query.
 
 - Time rates: a layer whose ``timeCodesPerSecond`` or ``framesPerSecond`` is authored <= 0
   (or not finite) is refused before any time query: USD's layer offsets divide by them, and
-  pxr loops forever listing time samples on such a stage.
+  pxr loops forever listing time samples on such a stage (opening it and reading it at the
+  default time are fine).
 - Metrics: a sublayer or referenced layer whose authored ``upAxis`` or ``metersPerUnit``
   differs from the root layer's (USD does not convert them) is a finding naming both.
 
-Layers are the root and every asset it depends on (sublayers, references, payloads, in
-variants too), opened with ``Sdf.Layer.FindOrOpen`` and held until the stage is open, so
-USD composes the very same layers. A layer that Sdf cannot open is skipped here: USD warns
-about it when it composes the stage.
+Layers are the ones the stage composes (``UsdStage.GetUsedLayers``: the root, its
+sublayers, references and payloads, in the selected variants), root first, then by
+identifier; the session layer is left out. Call it again after a variant selection, which
+may bring in new layers.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from ...errors import XformtreeError
 from ...scene.model import Finding
 from ...transform.ops import _num
 
-__all__ = ["StageLayers", "read_layers"]
+__all__ = ["StageLayers", "stage_layers"]
 
 _RATES = ("timeCodesPerSecond", "framesPerSecond")
 _FALLBACK_UP, _FALLBACK_MPU = "Y", 0.01
@@ -76,33 +77,19 @@ def _info(layer: Any, key: str) -> Any:
     return root.GetInfo(key) if root.HasInfo(key) else None
 
 
-def read_layers(file: str) -> StageLayers:
-    """Open ``file``'s root layer and the layers it depends on (recursively) with Sdf;
-    raise XformtreeError for a layer with a time rate <= 0 (see the module docstring)."""
-    from pxr import Sdf, Tf
-
-    from .diagnostics import diagnostics
-
-    layers: list[Any] = []
-    seen: set[str] = set()
-    todo = [file]
-    with diagnostics(file):
-        while todo:
-            path = todo.pop()
-            if path in seen:
-                continue
-            seen.add(path)
-            try:
-                layer = Sdf.Layer.FindOrOpen(path)
-            except Tf.ErrorException:
-                layer = None
-            if layer is None:  # the stage reports it (or refuses the root) when composed
-                continue
-            layers.append(layer)
-            _check_rates(layer)
-            for dep in layer.GetCompositionAssetDependencies():
-                if dep:
-                    todo.append(layer.ComputeAbsolutePath(dep))
+def stage_layers(stage: Any) -> StageLayers:
+    """The layers ``stage`` composes (see the module docstring); XformtreeError for a
+    layer with a time rate <= 0."""
+    root = stage.GetRootLayer()
+    session = stage.GetSessionLayer()
+    others = [
+        layer
+        for layer in stage.GetUsedLayers()
+        if layer != root and layer != session and not layer.anonymous
+    ]
+    layers = [root, *sorted(others, key=lambda layer: layer.identifier)]
+    for layer in layers:
+        _check_rates(layer)
     return StageLayers(layers)
 
 

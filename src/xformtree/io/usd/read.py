@@ -65,7 +65,7 @@ from .dynamic import UsdDynamic, projective_mask, projective_text
 from .frames import UsdFrame, UsdPrimMeshSource
 from .instance_meshes import PrototypeMeshSource, drawn_by_instancers
 from .instancers import Instances, add_instances
-from .layers import StageLayers, read_layers
+from .layers import StageLayers, stage_layers
 from .layout import from_gf
 from .ops import KIND, UsdOp, read_ops, usd_orient_quat, value_text
 from .walk import PROXY, PrimError, PrimList, type_codes, walk_stage
@@ -335,7 +335,6 @@ def load_usd_scene(
     file = os.fspath(path)
     with open(file, "rb"):  # a missing or unreadable file is an OSError, as for YAML
         pass
-    layers = read_layers(file)  # before any time query: refuses time rates <= 0
     stage, warnings = _open_stage(file)
     if variants:
         from .variants import select_variants
@@ -343,6 +342,7 @@ def load_usd_scene(
         with diagnostics(file) as diags:
             select_variants(stage, variants, file)
         warnings = warnings + diags.warnings
+    layers = stage_layers(stage)  # before any time query: refuses time rates <= 0
     with gc_paused():
         scene = _scene_of(stage, file, warnings, layers)
     scene._layers = layers
