@@ -42,6 +42,7 @@ import numpy as np
 
 from ...errors import XformtreeError
 from ...transform.ops import ROTATE_ORDERS
+from .column_items import Items, NotItems
 from .core_schema import resolve_plain
 from .parser import FAST_MIN_BYTES, load_yaml
 
@@ -121,7 +122,9 @@ class Rows:
     ``pivot``: (rows, values (m, 3 or 4)) of the rows that author them (a number scale is
     three equal numbers); ``rotate``: per rotate order, (rows, angles (m, 3)) in degrees
     as written. ``data`` is the placeholder document's data, whose ``frames`` holds
-    :attr:`RUN` where each run of rows was; ``runs``, the (first, end) rows of each.
+    :attr:`RUN` where each run of items read as columns was; ``runs``, the (first, end)
+    of each in the sequence of those items, whose ``kinds`` say what each is (0 a row,
+    ``Items.OPS``, ``Items.KEYS``: an item of :attr:`items`, see :mod:`.column_items`).
     """
 
     RUN = object()
@@ -138,6 +141,8 @@ class Rows:
         self.scale: tuple[np.ndarray, np.ndarray] | None = None
         self.pivot: tuple[np.ndarray, np.ndarray] | None = None
         self.runs: list[tuple[int, int]] = []
+        self.kinds: np.ndarray = np.empty(0, dtype=np.int8)
+        self.items: Items | None = None
         self.data: Any = None
 
     def mask(self) -> np.ndarray:
@@ -210,7 +215,7 @@ def scan(src: bytes, name: str) -> Rows | None:
         return None
     try:
         return _scan_items(src, name, k, start, end)
-    except _NotRows:
+    except (_NotRows, NotItems):
         return None
 
 
@@ -229,6 +234,9 @@ def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | N
     pieces: list[bytes] = [src[:start]]
     expect: list[bool] = []  # per item of the placeholder's frames: a marker?
     runs = rows.runs
+    items = Items(k, _NAME, _REF, _MESH, _Gather)
+    kinds: list[np.ndarray] = []
+    n_seen = 0  # items read as columns so far
     item = 0
     a = start
     while a < end:
@@ -245,14 +253,23 @@ def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | N
         c = list(zip(*found, strict=True))
         other = c[OTHER]
         regular = np.fromiter(map(len, other), dtype=np.int64, count=len(other)) == 0
-        if item == 0 and 2 * int(regular.sum()) < len(found):
-            return None  # mostly other items: the split would not pay
         row = np.cumsum(regular) - 1 + rows.n
         index.append(np.flatnonzero(regular) + item)
+        kind = np.zeros(len(found), dtype=np.int8)  # 0: a row, else Items.OPS, .KEYS or -1
+        left = np.flatnonzero(~regular)
+        if len(left):
+            got = items.classify([indent + other[j] for j in left.tolist()], left + item)
+            kind[left] = np.where(got == 0, -1, got)
+        col = kind >= 0
+        n_col = int(col.sum())
+        if item == 0 and 2 * n_col < len(found):
+            return None  # mostly other items: the split would not pay
+        kinds.append(kind[col])
+        seq = np.cumsum(col) - 1 + n_seen
         prev = 0
-        for j in [*np.flatnonzero(~regular).tolist(), len(found)]:
-            if j > prev:  # items prev..j-1 are rows
-                r0, r1 = int(row[prev]), int(row[j - 1]) + 1
+        for j in [*np.flatnonzero(~col).tolist(), len(found)]:
+            if j > prev:  # items prev..j-1 are read as columns
+                r0, r1 = int(seq[prev]), int(seq[j - 1]) + 1
                 if runs and expect[-1] and runs[-1][1] == r0:
                     runs[-1] = (runs[-1][0], r1)
                 else:
@@ -263,6 +280,7 @@ def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | N
                 expect.append(False)
                 pieces.append(indent + other[j])
             prev = j + 1
+        n_seen += n_col
         names.extend(filter(None, c[NAME]))
         for col, g in cols.items():
             g.add(row, _present(c[col]), c[col])
@@ -284,6 +302,7 @@ def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | N
         a = b
     if rows.n == 0:
         return None
+    items.finish()
     pieces.append(src[end:])
     text = b"".join(pieces)
     del pieces
@@ -302,6 +321,8 @@ def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | N
     data["frames"] = [Rows.RUN if want else v for v, want in zip(frames, expect, strict=True)]
     rows.data = data
     rows.index = np.concatenate(index)
+    rows.kinds = np.concatenate(kinds)
+    rows.items = items
     rows.names = _names(names)
     if len(rows.names) != rows.n:  # pragma: no cover
         return None

@@ -188,6 +188,12 @@ class _Evaluation(_Values):
                     s = at[a : a + _SLICE]
                     local[a : a + _SLICE] = trs_matrices(T[s], Q[s], S[s], P[s])
         ops_rows = np.flatnonzero(~has)
+        col = self._column_ops(len(samples)) if len(ops_rows) else None  # type: ignore[attr-defined]
+        if col is not None:  # ops items read as columns: their matrices computed there
+            j = col[0][defs_at[ops_rows]]
+            there = j >= 0
+            local[ops_rows[there]] = col[1][j[there]]
+            ops_rows = ops_rows[~there]
         if len(ops_rows):
             lists = [_leaf_ops(defs[d].ops) for d in defs_at[ops_rows].tolist()]  # type: ignore[arg-type]
             local[ops_rows] = ops_matrices(lists)

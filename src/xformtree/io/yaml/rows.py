@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from ...transform.ops import Op
+from .column_items import Items
 from .columns import Rows
 from .records import _Col, _Def
 
@@ -46,22 +48,31 @@ class _Rows:
     defs: list[_Def]
 
     def _read_frames_rows(self, frames: list, rows: Rows) -> int:
-        """Read the placeholder ``frames`` list (``Rows.RUN`` where runs of rows are); the
-        other entries as ever, with their index in the file's list. Returns the number of
-        defs made."""
+        """Read the placeholder ``frames`` list (``Rows.RUN`` where runs of items read as
+        columns are); the other entries as ever, with their index in the file's list.
+        Returns the number of defs made."""
         n = rows.n
         self.sample_def.extend([0] * n)  # type: ignore[attr-defined]
         self.rot_ref.extend([None] * n)  # type: ignore[attr-defined]
         refs = dict(rows.refs)
-        virtual = not refs and not any(type(e) is dict and "parent" in e for e in frames)
+        got = rows.items
+        assert got is not None
+        virtual = (
+            not refs
+            and not got.ops.refs
+            and not got.keys.refs
+            and not any(type(e) is dict and "parent" in e for e in frames)
+        )
         self.row_virtual = virtual
         if not virtual:
             masks = rows.mask().tolist()
             meshes = dict(rows.meshes)
             names = rows.names
             index = rows.index.tolist()
+        make = _ItemDefs(self, got)
         items: list[Any] = []
         runs = iter(rows.runs)
+        segments = iter(_segments(rows.kinds, rows.runs))
         at = 0
         defs = self.defs
         top_defs: list[int] = self.top_defs  # type: ignore[attr-defined]
@@ -76,30 +87,37 @@ class _Rows:
                 items += top_defs[k:]
                 at += len(others)
                 others = []
-            r0, r1 = next(runs, (0, 0))
-            if r0 == r1:
-                continue
-            at += r1 - r0
-            if virtual:
-                items.append(range(r0, r1))
-                continue
-            new = _RowDef.__new__
-            for r in range(r0, r1):
-                rec = new(_RowDef)
-                rec.name = names[r]
-                rec.idx = index[r]
-                rec.ref = refs.get(r)
-                rec.mesh = meshes.get(r)
-                rec.sample = r
-                rec.mask = masks[r]
-                rec.fp = -1
-                rec.flat = None
-                d = len(defs)
-                self.sample_def[r] = d  # type: ignore[attr-defined]
-                defs.append(rec)
-                top_defs.append(d)
-                items.append(d)
+            c0, c1 = next(runs, (0, 0))
+            at += c1 - c0
+            c = c0
+            while c < c1:
+                kind, r0, r1, c = next(segments)
+                if kind:
+                    d = make.ops(r0) if kind == Items.OPS else make.keys(r0)
+                    top_defs.append(d)
+                    items.append(d)
+                    continue
+                if virtual:
+                    items.append(range(r0, r1))
+                    continue
+                new = _RowDef.__new__
+                for r in range(r0, r1):
+                    rec = new(_RowDef)
+                    rec.name = names[r]
+                    rec.idx = index[r]
+                    rec.ref = refs.get(r)
+                    rec.mesh = meshes.get(r)
+                    rec.sample = r
+                    rec.mask = masks[r]
+                    rec.fp = -1
+                    rec.flat = None
+                    d = len(defs)
+                    self.sample_def[r] = d  # type: ignore[attr-defined]
+                    defs.append(rec)
+                    top_defs.append(d)
+                    items.append(d)
         self.top_items = items
+        self.col_ops = make.ops_defs
         self._row_columns(rows)
         return len(defs)
 
@@ -137,6 +155,17 @@ class _Rows:
         rows.translate = rows.orient = rows.scale = rows.pivot = None
         rows.rotate = {}
 
+    def _column_ops(self, n_defs: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """The local matrices of the ops items read as columns: (per def, its row in the
+        matrices or -1; the matrices), or None when there are none."""
+        ops = getattr(self, "col_ops", None)
+        if not ops:
+            return None
+        table = self.rows.items.ops_table  # type: ignore[union-attr]
+        pos = np.full(n_defs, -1, dtype=np.int64)
+        pos[np.asarray(ops, dtype=np.int64)] = np.arange(len(ops))
+        return pos, table.locals()
+
     def _row_rot_ref(self, s: int) -> tuple[Any, int, tuple[str, ...]]:
         """``rot_ref`` of row sample ``s``: (group key, index in the group's values, rel);
         a group's values are the ones read one by one, then the rows'."""
@@ -166,3 +195,163 @@ class _Rows:
         if got is None:
             got = self._meshes_of_rows = dict(self.rows.meshes)  # type: ignore[union-attr]
         return got
+
+
+def _segments(kinds: np.ndarray, runs: list[tuple[int, int]]) -> list[tuple[int, int, int, int]]:
+    """The items read as columns in segments: (kind, first, end, next item) with first
+    and end numbered among the items of that kind; a segment is one ops or keyframes
+    item, or consecutive rows of one run."""
+    n = len(kinds)
+    brk = np.zeros(n + 1, dtype=bool)
+    brk[[c0 for c0, _ in runs]] = True
+    other = kinds != 0
+    brk[:n] |= other
+    brk[1:] |= other
+    brk[n] = True
+    bounds = np.flatnonzero(brk)
+    at = np.empty(n, dtype=np.int64)
+    for code in (0, Items.OPS, Items.KEYS):
+        sel = kinds == code
+        at[sel] = np.arange(int(sel.sum()))
+    a = bounds[:-1]
+    b = bounds[1:]
+    first = at[a]
+    return list(
+        zip(
+            kinds[a].tolist(),
+            first.tolist(),
+            (first + (b - a)).tolist(),
+            b.tolist(),
+            strict=True,
+        )
+    )
+
+
+class _OpsDef(_Def):
+    """An ops item read as columns: its ops are made when asked for (see
+    :meth:`~.column_items._OpsTable.ops_of`)."""
+
+    __slots__ = ("_made", "_j")
+    up = -1
+    base = ("frames",)
+    proto = None
+    top = True
+    instance = None
+    kids: tuple[int, ...] = ()
+    form = "ops"
+    track = None
+    sample = -1
+    mask = 0
+
+    @property  # type: ignore[override]
+    def ops(self) -> list[Op]:
+        return self._made.table.ops_of(self._j, self._made.locator, ("frames", self.idx, "ops"))
+
+
+class _KeysDef(_Def):
+    """A keyframes item read as columns."""
+
+    __slots__ = ()
+    up = -1
+    base = ("frames",)
+    proto = None
+    top = True
+    instance = None
+    kids: tuple[int, ...] = ()
+    form = "keyframes"
+    ops = None
+
+
+class _ItemDefs:
+    """Makes the defs of ops and keyframes items; their TRS samples join the reader's
+    columns as the entry reader's would."""
+
+    def __init__(self, reader: Any, items: Items):
+        self.reader = reader
+        self.locator = reader.locator
+        self.ops_defs: list[int] = []
+        o, k = items.ops, items.keys
+        self.o = (_names(o.names), _index(o.index), dict(o.refs), dict(o.meshes))
+        self.k = (_names(k.names), _index(k.index), dict(k.refs), dict(k.meshes))
+        self.table = getattr(items, "ops_table", None)
+        keys = getattr(items, "keys_table", None)
+        if keys is not None:
+            self.kstart = keys.start.tolist()
+            self.kmask = keys.mask.tolist()
+            self.times = keys.times.tolist()
+            self.cols = [c.tolist() for c in (keys.T, keys.R, keys.S, keys.P)]
+        self.rels: list[tuple[tuple[Any, ...], ...]] = []
+
+    def _def(self, cls: type, j: int, what: tuple[Any, ...]) -> tuple[_Def, int]:
+        names, index, refs, meshes = what
+        rec = cls.__new__(cls)
+        rec.name = names[j]
+        rec.idx = index[j]
+        rec.ref = refs.get(j)
+        rec.mesh = meshes.get(j)
+        rec.fp = -1
+        rec.flat = None
+        defs = self.reader.defs
+        d = len(defs)
+        defs.append(rec)
+        return rec, d
+
+    def ops(self, j: int) -> int:
+        rec, d = self._def(_OpsDef, j, self.o)
+        rec._made = self
+        rec._j = j
+        self.ops_defs.append(d)
+        return d
+
+    def keys(self, j: int) -> int:
+        rec, d = self._def(_KeysDef, j, self.k)
+        r = self.reader
+        a, b = self.kstart[j], self.kstart[j + 1]
+        k = b - a
+        mask = self.kmask[j]
+        s0 = len(r.sample_def)
+        r.sample_def.extend([d] * k)
+        r.rot_ref.extend([None] * k)
+        rec.sample = s0
+        rec.mask = mask
+        rec.track = (k, self.times[a:b], mask, r.interpolation)
+        rels = self._rels(k)
+        tv, rv, sv, pv = self.cols
+        rot = None
+        if mask & 2:
+            key = ("r", "xyz")
+            rot = r.rgroups.get(key)
+            if rot is None:
+                rot = r.rgroups[key] = _Col()
+        for q in range(k):
+            s = s0 + q
+            rel = rels[q]
+            for bit, col, vals, i in ((1, r.T, tv, 0), (4, r.S, sv, 2), (8, r.P, pv, 3)):
+                if mask & bit:
+                    col.samples.append(s)
+                    col.rels.append(rel[i])
+                    col.vals.append(vals[a + q])
+            if rot is not None:
+                r.rot_ref[s] = (("r", "xyz"), len(rot.vals), rel[1])
+                rot.samples.append(s)
+                rot.rels.append(rel[1])
+                rot.vals.append(rv[a + q])
+        return d
+
+    def _rels(self, k: int) -> tuple[tuple[Any, ...], ...]:
+        """The rels of the channels of keys 0 … k-1 (made once)."""
+        while len(self.rels) < k:
+            q = len(self.rels)
+            self.rels.append(
+                tuple(("keyframes", q, c) for c in ("translate", "rotate", "scale", "pivot"))
+            )
+        return self.rels  # type: ignore[return-value]
+
+
+def _names(names: list[bytes]) -> list[str]:
+    out = [n.decode("ascii") for n in names]
+    return [n[1:-1] if n[:1] in ("'", '"') else n for n in out]
+
+
+def _index(index: list[np.ndarray]) -> list[int]:
+    return np.concatenate(index).tolist() if index else []

@@ -1,0 +1,393 @@
+"""The ``ops`` and ``keyframes`` items of a big flat scene read as columns (see
+:mod:`.columns`, which hands over the items its TRS pattern leaves).
+
+An *ops item* is a block mapping written one key per line, in this order::
+
+    - name: n0                # as for a regular item, then optionally parent:
+      ops:
+        - translate: [x, y, z]    # kind: translate, rotate_x|y|z, rotate_xyz … zyx, scale
+        - rotate_y: 30            # a number or a flow sequence, as the kind takes
+        - about: [x, y, z]
+          ops: [{rotate_y: 30}, {scale: [1, 2, 1]}]   # one-key flow mappings, same kinds
+      mesh: meshes/a.obj        # optional
+
+and a *keyframes item* the same with ``keyframes:`` and one flow mapping per key::
+
+      keyframes:
+        - {time: 0, translate: [x, y, z], rotate: [x, y, z], scale: s, pivot: [x, y, z]}
+
+(``time`` first, the TRS keys optional but in this order). Numbers as for regular items
+(YAML 1.2 core decimals, see :mod:`.columns`); comments after a line's value, blank and
+comment lines after the item. Such text has one reading in YAML 1.2, the one read here.
+A value the entry reader would refuse (a vector where a kind takes a number, a key
+repeating an earlier time, keys with unlike channels) makes the whole text go to the
+YAML loader, which reports it.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+import numpy as np
+
+from ...transform import affine
+from ...transform.ops import ROTATE_ORDERS, Op, euler_quat_about_xyz
+from .records import _Where
+
+__all__ = ["Items"]
+
+_NUM = rb"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
+_VEC = rb"\[[^\]\n]*\]"
+_TAIL = rb"[ ]*(?:(?<=[ ])#[ -~]*)?\n"
+_BLANKS = rb"(?:[ ]*(?:#[ -~]*)?\n)*+"
+_KIND = rb"translate|rotate_[xyz]|scale|" + b"|".join(
+    b"rotate_" + o.encode() for o in ROTATE_ORDERS
+)
+#: A one-key flow mapping of a nested op list: kind, vector, number.
+_FLOW_OP = rb"\{[ ]*(" + _KIND + rb"):[ ]+(?:\[([^\]\n]*)\]|(" + _NUM + rb"))[ ]*\}"
+
+
+def _nocap(p: bytes) -> bytes:
+    """``p`` with its groups made non-capturing."""
+    return re.sub(rb"\((?!\?)", b"(?:", p)
+
+
+_FLOW_OPS = rb"\[[ ]*" + _nocap(_FLOW_OP) + rb"(?:[ ]*,[ ]*" + _nocap(_FLOW_OP) + rb")*[ ]*\]"
+#: One line of an op list (its indentation checked by the item pattern): kind, vector,
+#: number; or about's point and its nested flow list.
+_OP_LINE = re.compile(
+    rb"[ ]*-[ ](?:(" + _KIND + rb"):[ ]+(?:\[([^\]\n]*)\]|(" + _NUM + rb"))" + _TAIL
+    + rb"|about:[ ]+\[([^\]\n]*)\]" + _TAIL + rb"[ ]*ops:[ ]+(" + _FLOW_OPS + rb")" + _TAIL + rb")"
+)  # fmt: skip
+_KEY = (
+    rb"\{[ ]*time:[ ]+(" + _NUM + rb")"
+    rb"(?:[ ]*,[ ]+translate:[ ]+\[([^\]\n]*)\])?"
+    rb"(?:[ ]*,[ ]+rotate:[ ]+\[([^\]\n]*)\])?"
+    rb"(?:[ ]*,[ ]+scale:[ ]+(?:\[([^\]\n]*)\]|(" + _NUM + rb")))?"
+    rb"(?:[ ]*,[ ]+pivot:[ ]+\[([^\]\n]*)\])?[ ]*\}"
+)
+#: One line of a keyframes list: time, translate, rotate, scale vector, scale number, pivot.
+_KEY_LINE = re.compile(rb"[ ]*-[ ]" + _KEY + _TAIL)
+_FLOW_OP_RE = re.compile(_FLOW_OP)
+
+#: Groups of the item pattern: (ops item) name, parent, op lines, mesh; (keyframes item)
+#: name, parent, key lines, mesh; any other item.
+O_NAME, O_REF, O_LINES, O_MESH, K_NAME, K_REF, K_LINES, K_MESH, REST = range(9)
+
+
+def _item_pattern(k: int, name: bytes, ref: bytes, mesh: bytes) -> re.Pattern[bytes]:
+    i = b" " * k
+    m = b" " * (k + 2)
+    o = b" " * (k + 4)
+    strip = rb"[ ]*(?:(?<=[ ])#[ -~]*)?\n"  # `ops:` and `keyframes:` lines: nothing else
+
+    def head(key: bytes) -> bytes:
+        return (
+            i + rb"-[ ]name:[ ]+(" + name + rb")" + _TAIL
+            + rb"(?:" + m + rb"parent:[ ]+(" + ref + rb")" + _TAIL + rb")?"
+            + m + key + rb":" + strip
+        )  # fmt: skip
+
+    tail = (
+        rb"(?:" + m + rb"mesh:[ ]+(" + mesh + rb")" + _TAIL + rb")?"
+        + _BLANKS + rb"(?=\Z|[ ]{0," + str(k).encode() + rb"}[^ \n])"
+    )  # fmt: skip
+    op = (
+        o + rb"-[ ](?:(?:" + _KIND + rb"):[ ]+(?:" + _VEC + rb"|" + _NUM + rb")" + _TAIL
+        + rb"|about:[ ]+" + _VEC + _TAIL + o + rb"[ ][ ]ops:[ ]+" + _FLOW_OPS + _TAIL + rb")"
+    )  # fmt: skip
+    key = o + rb"-[ ]" + _nocap(_KEY) + _TAIL
+    ops_item = head(b"ops") + rb"((?:" + op + rb")++)" + tail
+    keys_item = head(b"keyframes") + rb"((?:" + key + rb")++)" + tail
+    rest = i + rb"(-[ \n][^\n]*\n(?:(?!" + i + rb"-[ \n])[^\n]*\n)*)"
+    return re.compile(ops_item + b"|" + keys_item + b"|" + rest)
+
+
+class NotItems(Exception):
+    """The items cannot be read as columns (the caller reads the whole text)."""
+
+
+class Items:
+    """The ops and keyframes items of ``frames`` (``k``: the items' indentation).
+
+    :meth:`classify` sorts the items the TRS pattern left; :meth:`finish` parses the
+    numbers. Then ``ops`` and ``keys`` each hold, per item in file order: ``names``,
+    ``index`` (in ``frames``), ``refs`` and ``meshes`` ((item, string) pairs).
+    """
+
+    OPS, KEYS = 1, 2
+
+    def __init__(self, k: int, name: bytes, ref: bytes, mesh: bytes, gather: Any):
+        self._pattern = _item_pattern(k, name, ref, mesh)
+        self._sep = b"\n" + b" " * (k + 4) + b"-"
+        self._gather = gather  # columns._Gather: number texts of a column, checked at once
+        self.ops = _Kind()
+        self.keys = _Kind()
+
+    def classify(self, texts: list[bytes], index: np.ndarray) -> np.ndarray:
+        """Per item text (its lines, indentation included) at ``index`` in ``frames``:
+        OPS, KEYS or 0 (left to the YAML loader)."""
+        found = self._pattern.findall(b"".join(texts))
+        if len(found) != len(texts):
+            raise NotItems
+        c = list(zip(*found, strict=True))
+        kind = np.where(_present(c[O_LINES]), self.OPS, 0)
+        kind[_present(c[K_LINES])] = self.KEYS
+        for code, into, first in ((self.OPS, self.ops, O_NAME), (self.KEYS, self.keys, K_NAME)):
+            sel = np.flatnonzero(kind == code)
+            if len(sel):
+                into.add(
+                    sel.tolist(), index[sel], c[first], c[first + 1], c[first + 2], c[first + 3]
+                )
+        return kind
+
+    def finish(self) -> None:
+        """Parse the numbers of every item found (raises NotItems for a value the entry
+        reader would refuse)."""
+        if self.ops.n:
+            self.ops_table = _OpsTable(self.ops.blocks, self._sep, self._gather)
+        if self.keys.n:
+            self.keys_table = _KeysTable(self.keys.blocks, self._sep, self._gather)
+        self.ops.blocks = self.keys.blocks = []
+
+
+class _Kind:
+    """Items of one form: names, index in ``frames``, refs, meshes and line blocks."""
+
+    def __init__(self) -> None:
+        self.n = 0
+        self.names: list[bytes] = []
+        self.index: list[np.ndarray] = []
+        self.refs: list[tuple[int, str]] = []
+        self.meshes: list[tuple[int, str]] = []
+        self.blocks: list[bytes] = []
+
+    def add(self, sel: list[int], index: np.ndarray, names, refs, blocks, meshes) -> None:
+        from .core_schema import resolve_plain
+
+        n0 = self.n
+        self.index.append(index)
+        for j, s in enumerate(sel):
+            self.names.append(names[s])
+            self.blocks.append(blocks[s])
+            if refs[s]:
+                self.refs.append((n0 + j, refs[s].decode("ascii")))
+            if meshes[s]:
+                mesh = meshes[s].decode("ascii")
+                if resolve_plain(mesh) != mesh:
+                    raise NotItems  # `mesh: 1e5`: a number, the reader's error
+                self.meshes.append((n0 + j, mesh))
+        self.n += len(sel)
+
+
+def _present(col: tuple[bytes, ...]) -> np.ndarray:
+    return np.fromiter(map(len, col), dtype=np.int64, count=len(col)) > 0
+
+
+def _counts(blocks: list[bytes], sep: bytes) -> np.ndarray:
+    """Lines per block (each block's lines start ``sep`` but the first's)."""
+    return np.fromiter((b.count(sep) + 1 for b in blocks), dtype=np.int64, count=len(blocks))
+
+
+def _numbers(gather: Any, width: int, texts: tuple[bytes, ...], present: np.ndarray) -> np.ndarray:
+    """The number texts at ``present`` as an (m, width) float array (checked as a column)."""
+    g = gather()
+    g.add(np.arange(len(texts)), present, texts)
+    got = g.arrays(width)
+    return np.empty((0, width)) if got is None else got[1]
+
+
+_ROT1 = frozenset((b"rotate_x", b"rotate_y", b"rotate_z"))
+
+
+class _OpsTable:
+    """Every op of the ops items: per top-level op its kind and value (numbers in column
+    0 of ``vals``, vectors in all 3; ``about``'s point), per about op its nested ops."""
+
+    def __init__(self, blocks: list[bytes], sep: bytes, gather: Any):
+        counts = _counts(blocks, sep)
+        lines = _OP_LINE.findall(b"".join(blocks))
+        if len(lines) != int(counts.sum()):
+            raise NotItems  # pragma: no cover (the item pattern matched these lines)
+        kind, vec, num, about, flow = (list(c) for c in zip(*lines, strict=True))
+        self.start = np.concatenate([[0], np.cumsum(counts)])
+        is_about = _present(tuple(about))
+        kind_arr = np.array(kind, dtype=object)
+        kind_arr[is_about] = b"about"
+        vec_at = _present(tuple(vec))
+        for j in np.flatnonzero(is_about).tolist():
+            vec[j] = about[j]
+        self.kind, self.vals, self.is_num = self._values(
+            kind_arr, vec, num, vec_at | is_about, gather
+        )
+        # nested ops of the about ops
+        texts = [f for f in flow if f]
+        nest_counts = np.zeros(len(lines), dtype=np.int64)
+        nest_counts[is_about] = [t.count(b"{") for t in texts]
+        self.nest_start = np.concatenate([[0], np.cumsum(nest_counts)])
+        if texts:
+            sub = _FLOW_OP_RE.findall(b"\n".join(texts))
+            if len(sub) != int(nest_counts.sum()):
+                raise NotItems  # pragma: no cover
+            skind, svec, snum = (list(c) for c in zip(*sub, strict=True))
+            sk = np.array(skind, dtype=object)
+            self.sub_kind, self.sub_vals, self.sub_is_num = self._values(
+                sk, svec, snum, _present(tuple(svec)), gather
+            )
+        else:
+            self.sub_kind, self.sub_vals, self.sub_is_num = [], np.empty((0, 3)), np.empty(0, bool)
+
+    @staticmethod
+    def _values(
+        kind: np.ndarray, vec: list[bytes], num: list[bytes], vec_at: np.ndarray, gather: Any
+    ) -> tuple[list[str], np.ndarray, np.ndarray]:
+        """(kinds as str, values (n, 3), is_num) of ops whose vectors are at ``vec_at``; a
+        kind given the other form of value is the entry reader's error."""
+        rot1 = np.fromiter((k in _ROT1 for k in kind), dtype=bool, count=len(kind))
+        scale = kind == b"scale"
+        if (rot1 & vec_at).any() or (~rot1 & ~scale & ~vec_at).any():
+            raise NotItems  # rotate_x: [..] or translate: 5 (the reader's error)
+        vals = np.empty((len(kind), 3))
+        vals[vec_at] = _numbers(gather, 3, tuple(vec), vec_at)
+        num_at = ~vec_at
+        if num_at.any():
+            vals[num_at] = _numbers(gather, 1, tuple(num), num_at)
+        vals[num_at & scale] = vals[num_at & scale][:, :1]  # a number scale: (s, s, s)
+        names = [k.decode("ascii") for k in kind]
+        return names, vals, num_at & rot1
+
+    def count(self) -> int:
+        return len(self.start) - 1
+
+    def ops_of(self, j: int, locator: Any, base: tuple[Any, ...]) -> list[Op]:
+        """The ops of item ``j`` as the entry reader builds them (``base``: the YAML path
+        of its list)."""
+        out: list[Op] = []
+        t0 = int(self.start[j])
+        for t in range(t0, int(self.start[j + 1])):
+            path = base + (t - t0,)
+            kind = self.kind[t]
+            if kind != "about":
+                out.append(Op(kind, self._value(t, False), source=_Where(locator, -1, path)))
+                continue
+            sub = []
+            s0 = int(self.nest_start[t])
+            for s in range(s0, int(self.nest_start[t + 1])):
+                src = _Where(locator, -1, path + ("ops", s - s0))
+                sub.append(Op(self.sub_kind[s], self._value(s, True), source=src))
+            point = tuple(self.vals[t].tolist())
+            out.append(Op("about", point, ops=tuple(sub), source=_Where(locator, -1, path)))
+        return out
+
+    def _value(self, t: int, nested: bool) -> Any:
+        vals, is_num = (self.sub_vals, self.sub_is_num) if nested else (self.vals, self.is_num)
+        return float(vals[t, 0]) if is_num[t] else tuple(vals[t].tolist())
+
+    def locals(self) -> np.ndarray:
+        """Each item's local matrix ``ops[0]·ops[1]·…`` (``about p: X`` is
+        ``T(p)·X·T(-p)``), computed as :func:`~xformtree.transform.ops.ops_matrices`
+        computes it: leaf matrices by kind, products one position at a time."""
+        is_about = np.array([k == "about" for k in self.kind], dtype=bool)
+        nest = np.diff(self.nest_start)
+        width = np.where(is_about, nest + 2, 1)  # T(p), the nested ops, T(-p)
+        leaf_start = np.concatenate([[0], np.cumsum(width)])
+        n_leaf = int(leaf_start[-1])
+        kind = np.empty(n_leaf, dtype=object)
+        vals = np.empty((n_leaf, 3))
+        plain = np.flatnonzero(~is_about)
+        kind[leaf_start[plain]] = np.array(self.kind, dtype=object)[plain]
+        vals[leaf_start[plain]] = self.vals[plain]
+        ab = np.flatnonzero(is_about)
+        kind[leaf_start[ab]] = "translate"
+        vals[leaf_start[ab]] = self.vals[ab]
+        kind[leaf_start[ab + 1] - 1] = "translate"
+        vals[leaf_start[ab + 1] - 1] = -self.vals[ab]
+        if len(ab):  # nested ops, in order, after each about's T(p)
+            owner = np.repeat(ab, nest[ab])
+            pos = np.arange(len(owner)) - np.repeat(self.nest_start[ab], nest[ab])
+            at = leaf_start[owner] + 1 + pos
+            kind[at] = np.array(self.sub_kind, dtype=object)
+            vals[at] = self.sub_vals
+        items_leaf = leaf_start[self.start]  # each item's first leaf
+        length = np.diff(items_leaf)
+        n = len(length)
+        out = np.empty((n, 4, 4))
+        out[:] = np.eye(4)
+        with np.errstate(over="ignore", invalid="ignore"):  # not finite: the reader's error
+            self._products(out, length, items_leaf, kind, vals)
+        return out
+
+    @staticmethod
+    def _products(
+        out: np.ndarray, length: np.ndarray, first: np.ndarray, kind: np.ndarray, vals: np.ndarray
+    ) -> None:
+        for p in range(int(length.max(initial=0))):
+            rows = np.flatnonzero(length > p)
+            leaf = first[rows] + p
+            step = np.empty((len(rows), 4, 4))
+            k = kind[leaf]
+            for name in set(k.tolist()):
+                sel = np.flatnonzero(k == name)
+                step[sel] = _leaf(name, vals[leaf[sel]])
+            out[rows] = np.matmul(out[rows], step)
+
+
+def _leaf(kind: str, v: np.ndarray) -> np.ndarray:
+    """(m, 4, 4) matrices of m leaf ops of one kind (``ops._forward_matrices``'s)."""
+    if kind == "translate":
+        return affine.translate(v)
+    if kind == "scale":
+        return affine.scale(v)
+    if kind in ("rotate_x", "rotate_y", "rotate_z"):
+        return getattr(affine, kind)(v[:, 0].copy(), degrees=True)  # type: ignore[no-any-return]
+    from ...rotation.matrix import matrix_from_quat
+
+    q = euler_quat_about_xyz(v, kind[7:])
+    out = np.zeros((len(q), 4, 4))
+    out[:, :3, :3] = matrix_from_quat(q)
+    out[:, 3, 3] = 1.0
+    return out
+
+
+class _KeysTable:
+    """Every key of the keyframes items: ``start`` (item -> first key), ``times``,
+    ``mask`` per item (1 translate, 2 rotate, 4 scale, 8 pivot) and the (n, 3) values
+    of each channel (rows of the keys that have it)."""
+
+    def __init__(self, blocks: list[bytes], sep: bytes, gather: Any):
+        counts = _counts(blocks, sep)
+        lines = _KEY_LINE.findall(b"".join(blocks))
+        if len(lines) != int(counts.sum()):
+            raise NotItems  # pragma: no cover
+        t, tr, rot, sv, sn, piv = zip(*lines, strict=True)
+        self.start = np.concatenate([[0], np.cumsum(counts)])
+        n = len(lines)
+        self.times = _numbers(gather, 1, t, np.ones(n, dtype=bool))[:, 0]
+        present = [_present(tr), _present(rot), _present(sv) | _present(sn), _present(piv)]
+        key_mask = sum(p.astype(np.int64) << b for b, p in enumerate(present))
+        first = self.start[:-1]
+        item = np.repeat(np.arange(len(counts)), counts)
+        self.mask = key_mask[first]
+        if (key_mask != self.mask[item]).any():
+            raise NotItems  # keys with unlike channels (the reader's error)
+        later = np.ones(n, dtype=bool)
+        later[first] = False
+        if (later & ~(self.times > np.concatenate([[np.inf], self.times[:-1]]))).any():
+            raise NotItems  # times not strictly increasing (the reader's error)
+        self.T = self._col(gather, tr, present[0])
+        self.R = self._col(gather, rot, present[1])
+        self.P = self._col(gather, piv, present[3])
+        S = np.zeros((n, 3))
+        vec = _present(sv)
+        S[vec] = _numbers(gather, 3, sv, vec)
+        num = _present(sn)
+        if num.any():
+            S[num] = _numbers(gather, 1, sn, num)
+        self.S = S
+
+    @staticmethod
+    def _col(gather: Any, texts: tuple[bytes, ...], present: np.ndarray) -> np.ndarray:
+        out = np.zeros((len(texts), 3))
+        out[present] = _numbers(gather, 3, texts, present)
+        return out
