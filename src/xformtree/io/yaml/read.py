@@ -39,6 +39,7 @@ and :mod:`.findings`.
 from __future__ import annotations
 
 import os
+from itertools import chain
 from pathlib import Path
 from typing import Any
 
@@ -230,6 +231,17 @@ class _Reader(_Rows, _Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Fi
         kids_of: dict[int, list[int]] = {}
         if self.n_virtual:
             self._check_unique_rows(roots)
+            # every root a frame without children (no `parent:` anywhere: no flat ones)
+            if all(
+                type(r) is range or not defs[r].kids and defs[r].instance is None for r in roots
+            ):
+                order = np.fromiter(
+                    chain.from_iterable(r if type(r) is range else (r,) for r in roots),
+                    dtype=np.int64,
+                )
+                first_out[order] = np.arange(len(order))
+                self.first_out = first_out
+                return order, np.full(len(order), -1, dtype=np.int64)  # type: ignore[return-value]
             runs = roots
         else:
             self._check_unique(roots, "")

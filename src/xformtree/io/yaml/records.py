@@ -156,8 +156,8 @@ Sequence.register(_Where)
 
 class _Col:
     """Numbers of one TRS field collected over samples (static frames and keys): the
-    values read one by one (``vals``), and optionally one array of values of many samples
-    at once (``bulk``), which follows them (``n_list`` of them) once evaluated."""
+    values read one by one (``vals``), and optionally arrays of values of many samples
+    at once (``bulk``), which follow them (``n_list`` of them) once evaluated."""
 
     __slots__ = ("samples", "rels", "vals", "bulk", "n_list")
 
@@ -165,41 +165,52 @@ class _Col:
         self.samples: list[int] = []
         self.rels: list[tuple[Any, ...]] = []
         self.vals: list[Any] = []
-        self.bulk: tuple[np.ndarray, np.ndarray, tuple[Any, ...]] | None = None
+        self.bulk: list[tuple[np.ndarray, np.ndarray, Any]] = []
         self.n_list = 0
 
-    def add_bulk(self, samples: np.ndarray, vals: np.ndarray, rel: tuple[Any, ...]) -> None:
-        """The values (m, n) of samples ``samples`` (m,), all at ``rel`` in their defs."""
-        self.bulk = (samples, vals, rel)
+    def add_bulk(self, samples: np.ndarray, vals: np.ndarray, rel: Any) -> None:
+        """The values (m, n) of samples ``samples`` (m,), all at ``rel`` in their defs (a
+        tuple), or each at its own (a list of m tuples); after the bulks added before."""
+        self.bulk.append((samples, vals, rel))
 
     def __bool__(self) -> bool:
-        return bool(self.vals) or self.bulk is not None
+        return bool(self.vals) or bool(self.bulk)
 
     def take_bulk(self, a: np.ndarray) -> np.ndarray:
         """``a`` (the values read one by one) followed by the bulk values; the bulk
         samples and rels join the lists."""
         self.n_list = len(self.vals)
-        if self.bulk is None:
+        if not self.bulk:
             return a
-        samples, vals, rel = self.bulk
-        self.bulk = None
-        self.samples = np.concatenate([np.asarray(self.samples, dtype=np.int64), samples])
-        self.rels = _Rels(self.rels, rel)  # type: ignore[assignment]
-        return np.concatenate([a, vals]) if len(a) else vals
+        bulks, self.bulk = self.bulk, []
+        self.samples = np.concatenate(
+            [np.asarray(self.samples, dtype=np.int64), *(b[0] for b in bulks)]
+        )
+        self.rels = _Rels(self.rels, [(b[2], len(b[0])) for b in bulks])  # type: ignore[assignment]
+        if len(a) == 0 and len(bulks) == 1:
+            return bulks[0][1]
+        return np.concatenate([a, *(b[1] for b in bulks)])
 
 
 class _Rels:
-    """The rels of a column whose values read one by one are followed by bulk values, all
-    at one ``rel`` (no list entry per bulk value)."""
+    """The rels of a column whose values read one by one are followed by bulk values
+    (per bulk one rel for all its values, or a list of them)."""
 
-    __slots__ = ("head", "rel")
+    __slots__ = ("head", "segments")
 
-    def __init__(self, head: list[tuple[Any, ...]], rel: tuple[Any, ...]):
+    def __init__(self, head: list[tuple[Any, ...]], segments: list[tuple[Any, int]]):
         self.head = head
-        self.rel = rel
+        self.segments = segments
 
     def __getitem__(self, i: int) -> tuple[Any, ...]:
-        return self.head[i] if i < len(self.head) else self.rel
+        if i < len(self.head):
+            return self.head[i]
+        i -= len(self.head)
+        for rel, m in self.segments:
+            if i < m:
+                return rel if type(rel) is tuple else rel[i]  # type: ignore[no-any-return]
+            i -= m
+        raise IndexError(i)
 
 
 class _Proto:

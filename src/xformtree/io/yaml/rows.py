@@ -52,11 +52,14 @@ class _Rows:
         columns are); the other entries as ever, with their index in the file's list.
         Returns the number of defs made."""
         n = rows.n
-        self.sample_def.extend([0] * n)  # type: ignore[attr-defined]
-        self.rot_ref.extend([None] * n)  # type: ignore[attr-defined]
-        refs = dict(rows.refs)
         got = rows.items
         assert got is not None
+        keys = getattr(got, "keys_table", None)
+        nk = 0 if keys is None else int(keys.start[-1])
+        # samples: the rows', then the keys of the keyframes items (make.keys)
+        self.sample_def.extend([0] * (n + nk))  # type: ignore[attr-defined]
+        self.rot_ref.extend([None] * (n + nk))  # type: ignore[attr-defined]
+        refs = dict(rows.refs)
         virtual = (
             not refs
             and not got.ops.refs
@@ -119,6 +122,8 @@ class _Rows:
         self.top_items = items
         self.col_ops = make.ops_defs
         self._row_columns(rows)
+        if keys is not None:
+            self._key_columns(keys, n)
         return len(defs)
 
     def _row_columns(self, rows: Rows) -> None:
@@ -155,6 +160,45 @@ class _Rows:
         rows.translate = rows.orient = rows.scale = rows.pivot = None
         rows.rotate = {}
 
+    def _key_columns(self, keys: Any, n: int) -> None:
+        """The keys' numbers into the reader's columns (samples ``n …``, after the rows')."""
+        counts = np.diff(keys.start)
+        q = np.arange(int(keys.start[-1])) - np.repeat(keys.start[:-1], counts)
+        mask = np.repeat(keys.mask, counts)
+        names = ("translate", "rotate", "scale", "pivot")
+        rels = [tuple(("keyframes", j, c) for c in names) for j in range(int(q.max()) + 1)]
+        for bit, col, vals, c in (
+            (1, self.T, keys.T, 0),  # type: ignore[attr-defined]
+            (2, None, keys.R, 1),
+            (4, self.S, keys.S, 2),  # type: ignore[attr-defined]
+            (8, self.P, keys.P, 3),  # type: ignore[attr-defined]
+        ):
+            sel = np.flatnonzero(mask & bit)
+            if not len(sel):
+                continue
+            rel = [rels[j][c] for j in q[sel].tolist()]
+            if col is None:  # rotate: angles about X, Y, Z applied in xyz order
+                key = ("r", "xyz")
+                col = self.rgroups.get(key)  # type: ignore[attr-defined]
+                if col is None:
+                    col = self.rgroups[key] = _Col()  # type: ignore[attr-defined]
+                self._key_rot_refs(key, sum(len(b[0]) for b in col.bulk), n + sel, q[sel])
+            col.add_bulk(n + sel, vals[sel], rel)
+
+    def _key_rot_refs(self, key: Any, before: int, samples: np.ndarray, q: np.ndarray) -> None:
+        """Keys' rotations for :meth:`_row_rot_ref`: after ``before`` bulk values of ``key``."""
+        keys, code, at = self._row_rot
+        size = int(samples.max()) + 1
+        if len(code) < size:
+            code = np.concatenate([code, np.full(size - len(code), -1, dtype=np.int64)])
+            at = np.concatenate([at, np.zeros(size - len(at), dtype=np.int64)])
+        if key not in keys:
+            keys.append(key)
+        code[samples] = keys.index(key)
+        at[samples] = before + np.arange(len(samples))
+        self._row_rot = (keys, code, at)
+        self._key_q = (q, samples)
+
     def _column_ops(self, n_defs: int) -> tuple[np.ndarray, np.ndarray] | None:
         """The local matrices of the ops items read as columns: (per def, its row in the
         matrices or -1; the matrices), or None when there are none."""
@@ -166,14 +210,20 @@ class _Rows:
         pos[np.asarray(ops, dtype=np.int64)] = np.arange(len(ops))
         return pos, table.locals()
 
-    def _row_rot_ref(self, s: int) -> tuple[Any, int, tuple[str, ...]]:
-        """``rot_ref`` of row sample ``s``: (group key, index in the group's values, rel);
-        a group's values are the ones read one by one, then the rows'."""
+    def _row_rot_ref(self, s: int) -> tuple[Any, int, tuple[Any, ...]]:
+        """``rot_ref`` of row or column key sample ``s``: (group key, index in the group's
+        values, rel); a group's values are the ones read one by one, then the rows', then
+        the keys'."""
         keys, code, at = self._row_rot
         key = keys[int(code[s])]
-        if key[0] == "r":
-            return key, self.rgroups[key].n_list + int(at[s]), ("rotate",)  # type: ignore[attr-defined]
-        return key, self.orient.n_list + int(at[s]), ("orient",)  # type: ignore[attr-defined]
+        if key[0] == "o":
+            return key, self.orient.n_list + int(at[s]), ("orient",)  # type: ignore[attr-defined]
+        rel: tuple[Any, ...] = ("rotate",)
+        if s >= self.rows.n:  # type: ignore[union-attr]
+            q, samples = self._key_q
+            j = int(np.searchsorted(samples, s))
+            rel = ("keyframes", int(q[j]), "rotate")
+        return key, self.rgroups[key].n_list + int(at[s]), rel  # type: ignore[attr-defined]
 
     def _virtual_row(self, d: int) -> _RowDef:
         """The record of virtual row def ``d`` (made when a frame asks for it)."""
@@ -279,8 +329,6 @@ class _ItemDefs:
             self.kstart = keys.start.tolist()
             self.kmask = keys.mask.tolist()
             self.times = keys.times.tolist()
-            self.cols = [c.tolist() for c in (keys.T, keys.R, keys.S, keys.P)]
-        self.rels: list[tuple[tuple[Any, ...], ...]] = []
 
     def _def(self, cls: type, j: int, what: tuple[Any, ...]) -> tuple[_Def, int]:
         names, index, refs, meshes = what
@@ -307,45 +355,12 @@ class _ItemDefs:
         rec, d = self._def(_KeysDef, j, self.k)
         r = self.reader
         a, b = self.kstart[j], self.kstart[j + 1]
-        k = b - a
-        mask = self.kmask[j]
-        s0 = len(r.sample_def)
-        r.sample_def.extend([d] * k)
-        r.rot_ref.extend([None] * k)
+        s0 = r.rows.n + a  # the samples reserved for the keys (numbers: _key_columns)
+        r.sample_def[s0 : s0 + b - a] = [d] * (b - a)
         rec.sample = s0
-        rec.mask = mask
-        rec.track = (k, self.times[a:b], mask, r.interpolation)
-        rels = self._rels(k)
-        tv, rv, sv, pv = self.cols
-        rot = None
-        if mask & 2:
-            key = ("r", "xyz")
-            rot = r.rgroups.get(key)
-            if rot is None:
-                rot = r.rgroups[key] = _Col()
-        for q in range(k):
-            s = s0 + q
-            rel = rels[q]
-            for bit, col, vals, i in ((1, r.T, tv, 0), (4, r.S, sv, 2), (8, r.P, pv, 3)):
-                if mask & bit:
-                    col.samples.append(s)
-                    col.rels.append(rel[i])
-                    col.vals.append(vals[a + q])
-            if rot is not None:
-                r.rot_ref[s] = (("r", "xyz"), len(rot.vals), rel[1])
-                rot.samples.append(s)
-                rot.rels.append(rel[1])
-                rot.vals.append(rv[a + q])
+        rec.mask = mask = self.kmask[j]
+        rec.track = (b - a, self.times[a:b], mask, r.interpolation)
         return d
-
-    def _rels(self, k: int) -> tuple[tuple[Any, ...], ...]:
-        """The rels of the channels of keys 0 … k-1 (made once)."""
-        while len(self.rels) < k:
-            q = len(self.rels)
-            self.rels.append(
-                tuple(("keyframes", q, c) for c in ("translate", "rotate", "scale", "pivot"))
-            )
-        return self.rels  # type: ignore[return-value]
 
 
 def _names(names: list[bytes]) -> list[str]:
