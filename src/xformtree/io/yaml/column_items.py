@@ -27,6 +27,8 @@ YAML loader, which reports it.
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
+from operator import itemgetter
 from typing import Any
 
 import numpy as np
@@ -120,7 +122,7 @@ class Items:
 
     def __init__(self, k: int, name: bytes, ref: bytes, mesh: bytes, gather: Any):
         self._pattern = _item_pattern(k, name, ref, mesh)
-        self._sep = b"\n" + b" " * (k + 4) + b"-"
+        self._col = k + 4  # where an op's or a key's `-` is
         self._gather = gather  # columns._Gather: number texts of a column, checked at once
         self.ops = _Kind()
         self.keys = _Kind()
@@ -131,7 +133,7 @@ class Items:
         found = self._pattern.findall(b"".join(texts))
         if len(found) != len(texts):
             raise NotItems
-        c = list(zip(*found, strict=True))
+        c = _columns(found, self._pattern.groups)
         kind = np.where(_present(c[O_LINES]), self.OPS, 0)
         kind[_present(c[K_LINES])] = self.KEYS
         for code, into, first in ((self.OPS, self.ops, O_NAME), (self.KEYS, self.keys, K_NAME)):
@@ -146,9 +148,9 @@ class Items:
         """Parse the numbers of every item found (raises NotItems for a value the entry
         reader would refuse)."""
         if self.ops.n:
-            self.ops_table = _OpsTable(self.ops.blocks, self._sep, self._gather)
+            self.ops_table = _OpsTable(self.ops.blocks, self._col, self._gather)
         if self.keys.n:
-            self.keys_table = _KeysTable(self.keys.blocks, self._sep, self._gather)
+            self.keys_table = _KeysTable(self.keys.blocks, self._col, self._gather)
         self.ops.blocks = self.keys.blocks = []
 
 
@@ -181,16 +183,27 @@ class _Kind:
         self.n += len(sel)
 
 
-def _present(col: tuple[bytes, ...]) -> np.ndarray:
+def _columns(found: list[tuple[bytes, ...]], n: int) -> list[list[bytes]]:
+    """The ``n`` groups of findall's tuples as columns (faster than zip(*found))."""
+    return [list(map(itemgetter(g), found)) for g in range(n)]
+
+
+def _present(col: Sequence[bytes]) -> np.ndarray:
     return np.fromiter(map(len, col), dtype=np.int64, count=len(col)) > 0
 
 
-def _counts(blocks: list[bytes], sep: bytes) -> np.ndarray:
-    """Lines per block (each block's lines start ``sep`` but the first's)."""
-    return np.fromiter((b.count(sep) + 1 for b in blocks), dtype=np.int64, count=len(blocks))
+def _counts(blocks: list[bytes], text: bytes, col: int) -> np.ndarray:
+    """Entries per block of ``text`` (the blocks joined): its lines with ``-`` at column
+    ``col`` (an op's or a key's; a nested ``ops:`` line has a space there)."""
+    arr = np.frombuffer(text, dtype=np.uint8)
+    nl = np.flatnonzero(arr == 10)  # every block's lines end with one
+    starts = np.concatenate([[0], nl[:-1] + 1])
+    entry = starts[arr[starts + col] == ord("-")]
+    ends = np.cumsum(np.fromiter(map(len, blocks), dtype=np.int64, count=len(blocks)))
+    return np.bincount(np.searchsorted(ends, entry, side="right"), minlength=len(blocks))
 
 
-def _numbers(gather: Any, width: int, texts: tuple[bytes, ...], present: np.ndarray) -> np.ndarray:
+def _numbers(gather: Any, width: int, texts: Sequence[bytes], present: np.ndarray) -> np.ndarray:
     """The number texts at ``present`` as an (m, width) float array (checked as a column)."""
     g = gather()
     g.add(np.arange(len(texts)), present, texts)
@@ -205,17 +218,18 @@ class _OpsTable:
     """Every op of the ops items: per top-level op its kind and value (numbers in column
     0 of ``vals``, vectors in all 3; ``about``'s point), per about op its nested ops."""
 
-    def __init__(self, blocks: list[bytes], sep: bytes, gather: Any):
-        counts = _counts(blocks, sep)
-        lines = _OP_LINE.findall(b"".join(blocks))
+    def __init__(self, blocks: list[bytes], col: int, gather: Any):
+        text = b"".join(blocks)
+        counts = _counts(blocks, text, col)
+        lines = _OP_LINE.findall(text)
         if len(lines) != int(counts.sum()):
             raise NotItems  # pragma: no cover (the item pattern matched these lines)
-        kind, vec, num, about, flow = (list(c) for c in zip(*lines, strict=True))
+        kind, vec, num, about, flow = _columns(lines, 5)
         self.start = np.concatenate([[0], np.cumsum(counts)])
-        is_about = _present(tuple(about))
+        is_about = _present(about)
         kind_arr = np.array(kind, dtype=object)
         kind_arr[is_about] = b"about"
-        vec_at = _present(tuple(vec))
+        vec_at = _present(vec)
         for j in np.flatnonzero(is_about).tolist():
             vec[j] = about[j]
         self.kind, self.vals, self.is_num = self._values(
@@ -230,10 +244,10 @@ class _OpsTable:
             sub = _FLOW_OP_RE.findall(b"\n".join(texts))
             if len(sub) != int(nest_counts.sum()):
                 raise NotItems  # pragma: no cover
-            skind, svec, snum = (list(c) for c in zip(*sub, strict=True))
+            skind, svec, snum = _columns(sub, 3)
             sk = np.array(skind, dtype=object)
             self.sub_kind, self.sub_vals, self.sub_is_num = self._values(
-                sk, svec, snum, _present(tuple(svec)), gather
+                sk, svec, snum, _present(svec), gather
             )
         else:
             self.sub_kind, self.sub_vals, self.sub_is_num = [], np.empty((0, 3)), np.empty(0, bool)
@@ -249,10 +263,10 @@ class _OpsTable:
         if (rot1 & vec_at).any() or (~rot1 & ~scale & ~vec_at).any():
             raise NotItems  # rotate_x: [..] or translate: 5 (the reader's error)
         vals = np.empty((len(kind), 3))
-        vals[vec_at] = _numbers(gather, 3, tuple(vec), vec_at)
+        vals[vec_at] = _numbers(gather, 3, vec, vec_at)
         num_at = ~vec_at
         if num_at.any():
-            vals[num_at] = _numbers(gather, 1, tuple(num), num_at)
+            vals[num_at] = _numbers(gather, 1, num, num_at)
         vals[num_at & scale] = vals[num_at & scale][:, :1]  # a number scale: (s, s, s)
         names = [k.decode("ascii") for k in kind]
         return names, vals, num_at & rot1
@@ -355,12 +369,13 @@ class _KeysTable:
     ``mask`` per item (1 translate, 2 rotate, 4 scale, 8 pivot) and the (n, 3) values
     of each channel (rows of the keys that have it)."""
 
-    def __init__(self, blocks: list[bytes], sep: bytes, gather: Any):
-        counts = _counts(blocks, sep)
-        lines = _KEY_LINE.findall(b"".join(blocks))
+    def __init__(self, blocks: list[bytes], col: int, gather: Any):
+        text = b"".join(blocks)
+        counts = _counts(blocks, text, col)
+        lines = _KEY_LINE.findall(text)
         if len(lines) != int(counts.sum()):
             raise NotItems  # pragma: no cover
-        t, tr, rot, sv, sn, piv = zip(*lines, strict=True)
+        t, tr, rot, sv, sn, piv = _columns(lines, 6)
         self.start = np.concatenate([[0], np.cumsum(counts)])
         n = len(lines)
         self.times = _numbers(gather, 1, t, np.ones(n, dtype=bool))[:, 0]
@@ -387,7 +402,7 @@ class _KeysTable:
         self.S = S
 
     @staticmethod
-    def _col(gather: Any, texts: tuple[bytes, ...], present: np.ndarray) -> np.ndarray:
+    def _col(gather: Any, texts: Sequence[bytes], present: np.ndarray) -> np.ndarray:
         out = np.zeros((len(texts), 3))
         out[present] = _numbers(gather, 3, texts, present)
         return out

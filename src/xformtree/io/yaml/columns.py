@@ -35,6 +35,7 @@ with the YAML loader instead, which reports them as it always does.
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from itertools import compress
 from typing import Any
 
@@ -42,7 +43,7 @@ import numpy as np
 
 from ...errors import XformtreeError
 from ...transform.ops import ROTATE_ORDERS
-from .column_items import Items, NotItems
+from .column_items import Items, NotItems, _columns
 from .core_schema import resolve_plain
 from .parser import FAST_MIN_BYTES, load_yaml
 
@@ -167,7 +168,7 @@ class _Gather:
         self.rows: list[np.ndarray] = []
         self.text: list[bytes] = []
 
-    def add(self, rows: np.ndarray, present: np.ndarray, col: tuple[bytes, ...]) -> None:
+    def add(self, rows: np.ndarray, present: np.ndarray, col: Sequence[bytes]) -> None:
         if present.any():
             self.rows.append(rows[present])
             self.text.append(b"\n".join(compress(col, present)))
@@ -250,7 +251,7 @@ def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | N
         count = src.count(starts1, a - 1, b - 1) + src.count(starts2, a - 1, b - 1)
         if len(found) != count:
             return None
-        c = list(zip(*found, strict=True))
+        c = _columns(found, pattern.groups)
         other = c[OTHER]
         regular = np.fromiter(map(len, other), dtype=np.int64, count=len(other)) == 0
         row = np.cumsum(regular) - 1 + rows.n
@@ -338,7 +339,7 @@ def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | N
     return rows
 
 
-def _present(col: tuple[bytes, ...]) -> np.ndarray:
+def _present(col: Sequence[bytes]) -> np.ndarray:
     return np.fromiter(map(len, col), dtype=np.int64, count=len(col)) > 0
 
 

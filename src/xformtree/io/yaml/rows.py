@@ -317,8 +317,11 @@ class _ItemDefs:
     columns as the entry reader's would."""
 
     def __init__(self, reader: Any, items: Items):
-        self.reader = reader
         self.locator = reader.locator
+        self.defs = reader.defs
+        self.sample_def = reader.sample_def
+        self.n_rows = reader.rows.n
+        self.interpolation = reader.interpolation
         self.ops_defs: list[int] = []
         o, k = items.ops, items.keys
         self.o = (_names(o.names), _index(o.index), dict(o.refs), dict(o.meshes))
@@ -330,36 +333,44 @@ class _ItemDefs:
             self.kmask = keys.mask.tolist()
             self.times = keys.times.tolist()
 
-    def _def(self, cls: type, j: int, what: tuple[Any, ...]) -> tuple[_Def, int]:
-        names, index, refs, meshes = what
-        rec = cls.__new__(cls)
+    def ops(self, j: int) -> int:
+        """The def of ops item ``j`` (appended to the reader's)."""
+        names, index, refs, meshes = self.o
+        rec = _OpsDef.__new__(_OpsDef)
         rec.name = names[j]
         rec.idx = index[j]
-        rec.ref = refs.get(j)
-        rec.mesh = meshes.get(j)
+        rec.ref = refs.get(j) if refs else None
+        rec.mesh = meshes.get(j) if meshes else None
         rec.fp = -1
         rec.flat = None
-        defs = self.reader.defs
-        d = len(defs)
-        defs.append(rec)
-        return rec, d
-
-    def ops(self, j: int) -> int:
-        rec, d = self._def(_OpsDef, j, self.o)
         rec._made = self
         rec._j = j
+        defs = self.defs
+        d = len(defs)
+        defs.append(rec)
         self.ops_defs.append(d)
         return d
 
     def keys(self, j: int) -> int:
-        rec, d = self._def(_KeysDef, j, self.k)
-        r = self.reader
+        """The def of keyframes item ``j``; its keys are samples reserved after the rows'
+        (their numbers: :meth:`_Rows._key_columns`)."""
+        names, index, refs, meshes = self.k
+        rec = _KeysDef.__new__(_KeysDef)
+        rec.name = names[j]
+        rec.idx = index[j]
+        rec.ref = refs.get(j) if refs else None
+        rec.mesh = meshes.get(j) if meshes else None
+        rec.fp = -1
+        rec.flat = None
+        defs = self.defs
+        d = len(defs)
+        defs.append(rec)
         a, b = self.kstart[j], self.kstart[j + 1]
-        s0 = r.rows.n + a  # the samples reserved for the keys (numbers: _key_columns)
-        r.sample_def[s0 : s0 + b - a] = [d] * (b - a)
+        s0 = self.n_rows + a
+        self.sample_def[s0 : s0 + b - a] = [d] * (b - a)
         rec.sample = s0
         rec.mask = mask = self.kmask[j]
-        rec.track = (b - a, self.times[a:b], mask, r.interpolation)
+        rec.track = (b - a, self.times[a:b], mask, self.interpolation)
         return d
 
 
