@@ -302,49 +302,48 @@ class _OpsTable:
         """Each item's local matrix ``ops[0]·ops[1]·…`` (``about p: X`` is
         ``T(p)·X·T(-p)``), computed as :func:`~xformtree.transform.ops.ops_matrices`
         computes it: leaf matrices by kind, products one position at a time."""
-        is_about = np.array([k == "about" for k in self.kind], dtype=bool)
+        names = [
+            "translate",
+            "about",
+            *sorted({*self.kind, *self.sub_kind} - {"translate", "about"}),
+        ]
+        code_of = {k: i for i, k in enumerate(names)}
+        top = np.fromiter(map(code_of.__getitem__, self.kind), dtype=np.int64, count=len(self.kind))
+        is_about = top == 1
         nest = np.diff(self.nest_start)
         width = np.where(is_about, nest + 2, 1)  # T(p), the nested ops, T(-p)
         leaf_start = np.concatenate([[0], np.cumsum(width)])
         n_leaf = int(leaf_start[-1])
-        kind = np.empty(n_leaf, dtype=object)
+        code = np.empty(n_leaf, dtype=np.int64)
         vals = np.empty((n_leaf, 3))
         plain = np.flatnonzero(~is_about)
-        kind[leaf_start[plain]] = np.array(self.kind, dtype=object)[plain]
+        code[leaf_start[plain]] = top[plain]
         vals[leaf_start[plain]] = self.vals[plain]
         ab = np.flatnonzero(is_about)
-        kind[leaf_start[ab]] = "translate"
+        code[leaf_start[ab]] = 0
         vals[leaf_start[ab]] = self.vals[ab]
-        kind[leaf_start[ab + 1] - 1] = "translate"
+        code[leaf_start[ab + 1] - 1] = 0
         vals[leaf_start[ab + 1] - 1] = -self.vals[ab]
         if len(ab):  # nested ops, in order, after each about's T(p)
             owner = np.repeat(ab, nest[ab])
             pos = np.arange(len(owner)) - np.repeat(self.nest_start[ab], nest[ab])
             at = leaf_start[owner] + 1 + pos
-            kind[at] = np.array(self.sub_kind, dtype=object)
+            sub = map(code_of.__getitem__, self.sub_kind)
+            code[at] = np.fromiter(sub, dtype=np.int64, count=len(self.sub_kind))
             vals[at] = self.sub_vals
-        items_leaf = leaf_start[self.start]  # each item's first leaf
-        length = np.diff(items_leaf)
-        n = len(length)
-        out = np.empty((n, 4, 4))
+        leaf = np.empty((n_leaf, 4, 4))
+        for c in np.unique(code).tolist():
+            sel = np.flatnonzero(code == c)
+            leaf[sel] = _leaf(names[c], vals[sel])
+        first = leaf_start[self.start]  # each item's first leaf
+        length = np.diff(first)
+        out = np.empty((len(length), 4, 4))
         out[:] = np.eye(4)
         with np.errstate(over="ignore", invalid="ignore"):  # not finite: the reader's error
-            self._products(out, length, items_leaf, kind, vals)
+            for p in range(int(length.max(initial=0))):
+                rows = np.flatnonzero(length > p)
+                out[rows] = np.matmul(out[rows], leaf[first[rows] + p])
         return out
-
-    @staticmethod
-    def _products(
-        out: np.ndarray, length: np.ndarray, first: np.ndarray, kind: np.ndarray, vals: np.ndarray
-    ) -> None:
-        for p in range(int(length.max(initial=0))):
-            rows = np.flatnonzero(length > p)
-            leaf = first[rows] + p
-            step = np.empty((len(rows), 4, 4))
-            k = kind[leaf]
-            for name in set(k.tolist()):
-                sel = np.flatnonzero(k == name)
-                step[sel] = _leaf(name, vals[leaf[sel]])
-            out[rows] = np.matmul(out[rows], step)
 
 
 def _leaf(kind: str, v: np.ndarray) -> np.ndarray:
