@@ -258,6 +258,7 @@ class Scene(SceneMatrices, ScenePaths):
         time_range: tuple[float, float] | None = None,
         names: list[str] | None = None,
         projective: ArrayLike | None = None,
+        take_local: bool = False,
         **meta: Any,
     ) -> None:
         # Paths are kept either as given (``paths``) or as names (``names``, paths=None),
@@ -279,7 +280,10 @@ class Scene(SceneMatrices, ScenePaths):
         self.parents = check_parents(parents)
         if len(self.parents) != n:
             raise XformtreeError(f"expected {n} parents, got {len(self.parents)}")
-        local = np.array(static_local, dtype=np.float64)  # our own copy
+        if take_local and type(static_local) is np.ndarray and static_local.dtype == np.float64:
+            local = static_local  # the caller's, given up (from_names)
+        else:
+            local = np.array(static_local, dtype=np.float64)  # our own copy
         if local.shape != (n, 4, 4):
             raise XformtreeError(f"expected `static_local` of shape ({n}, 4, 4), got {local.shape}")
         self._keyed = np.asarray(keyed, dtype=np.int64)
@@ -365,7 +369,8 @@ class Scene(SceneMatrices, ScenePaths):
         static locals and the tracks of the keyed frames (index -> track), whose Frame
         objects are made by ``make_frames()`` on first access to ``frames`` (a reader's
         frames without paths, :class:`_LazyFrame`, with the same names, parents and
-        tracks). Keyword arguments as for the constructor."""
+        tracks). Keyword arguments as for the constructor. A float64 ``static_local``
+        array is the scene's from then on (not copied: the caller must not change it)."""
         scene = cls.__new__(cls)
         idx = sorted(keyed)
         scene._init(
@@ -379,6 +384,7 @@ class Scene(SceneMatrices, ScenePaths):
             source=kwargs.pop("source", None),
             findings=kwargs.pop("findings", ()),
             names=list(names),
+            take_local=True,
             **kwargs,
         )
         scene._make_frames = make_frames
