@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Sequence
+from itertools import compress
 from operator import itemgetter
 from typing import Any
 
@@ -56,12 +57,18 @@ def _nocap(p: bytes) -> bytes:
 
 
 _FLOW_OPS = rb"\[[ ]*" + _nocap(_FLOW_OP) + rb"(?:[ ]*,[ ]*" + _nocap(_FLOW_OP) + rb")*[ ]*\]"
-#: One line of an op list (its indentation checked by the item pattern): kind, vector,
-#: number; or about's point and its nested flow list.
+#: One line of an op list (the item pattern checked it): kind (empty: ``about``), vector,
+#: number, and about's nested flow list.
 _OP_LINE = re.compile(
-    rb"[ ]*-[ ](?:(" + _KIND + rb"):[ ]+(?:\[([^\]\n]*)\]|(" + _NUM + rb"))" + _TAIL
-    + rb"|about:[ ]+\[([^\]\n]*)\]" + _TAIL + rb"[ ]*ops:[ ]+(" + _FLOW_OPS + rb")" + _TAIL + rb")"
+    rb"[ ]*-[ ](?:(" + _KIND + rb")|about):[ ]+(?:\[([^\]\n]*)\]|(" + _NUM + rb"))" + _TAIL
+    + rb"(?(1)|[ ]*ops:[ ]+(" + _FLOW_OPS + rb")" + _TAIL + rb")"
 )  # fmt: skip
+#: Op kinds by code (0: about).
+KINDS = ("about", "translate", "scale", "rotate_x", "rotate_y", "rotate_z") + tuple(
+    "rotate_" + o for o in ROTATE_ORDERS
+)
+_CODE = {k.encode(): i for i, k in enumerate(KINDS)} | {b"": 0}
+_TRANSLATE = 1
 _KEY = (
     rb"\{[ ]*time:[ ]+(" + _NUM + rb")"
     rb"(?:[ ]*,[ ]+translate:[ ]+\[([^\]\n]*)\])?"
@@ -73,9 +80,9 @@ _KEY = (
 _KEY_LINE = re.compile(rb"[ ]*-[ ]" + _KEY + _TAIL)
 _FLOW_OP_RE = re.compile(_FLOW_OP)
 
-#: Groups of the item pattern: (ops item) name, parent, op lines, mesh; (keyframes item)
-#: name, parent, key lines, mesh; any other item.
-O_NAME, O_REF, O_LINES, O_MESH, K_NAME, K_REF, K_LINES, K_MESH, REST = range(9)
+#: Groups of the item pattern: name, parent, ``ops`` (empty: keyframes), the op or key
+#: lines (empty: any other item), mesh; any other item's text.
+NAME, REF, OPS, LINES, MESH, REST = range(6)
 
 
 def _item_pattern(k: int, name: bytes, ref: bytes, mesh: bytes) -> re.Pattern[bytes]:
@@ -83,27 +90,21 @@ def _item_pattern(k: int, name: bytes, ref: bytes, mesh: bytes) -> re.Pattern[by
     m = b" " * (k + 2)
     o = b" " * (k + 4)
     strip = rb"[ ]*(?:(?<=[ ])#[ -~]*)?\n"  # `ops:` and `keyframes:` lines: nothing else
-
-    def head(key: bytes) -> bytes:
-        return (
-            i + rb"-[ ]name:[ ]+(" + name + rb")" + _TAIL
-            + rb"(?:" + m + rb"parent:[ ]+(" + ref + rb")" + _TAIL + rb")?"
-            + m + key + rb":" + strip
-        )  # fmt: skip
-
-    tail = (
-        rb"(?:" + m + rb"mesh:[ ]+(" + mesh + rb")" + _TAIL + rb")?"
-        + _BLANKS + rb"(?=\Z|[ ]{0," + str(k).encode() + rb"}[^ \n])"
-    )  # fmt: skip
     op = (
         o + rb"-[ ](?:(?:" + _KIND + rb"):[ ]+(?:" + _VEC + rb"|" + _NUM + rb")" + _TAIL
         + rb"|about:[ ]+" + _VEC + _TAIL + o + rb"[ ][ ]ops:[ ]+" + _FLOW_OPS + _TAIL + rb")"
     )  # fmt: skip
     key = o + rb"-[ ]" + _nocap(_KEY) + _TAIL
-    ops_item = head(b"ops") + rb"((?:" + op + rb")++)" + tail
-    keys_item = head(b"keyframes") + rb"((?:" + key + rb")++)" + tail
+    item = (
+        i + rb"-[ ]name:[ ]+(" + name + rb")" + _TAIL
+        + rb"(?:" + m + rb"parent:[ ]+(" + ref + rb")" + _TAIL + rb")?"
+        + m + rb"(?:(ops)|keyframes):" + strip
+        + rb"((?(3)(?:" + op + rb")++|(?:" + key + rb")++))"
+        + rb"(?:" + m + rb"mesh:[ ]+(" + mesh + rb")" + _TAIL + rb")?"
+        + _BLANKS + rb"(?=\Z|[ ]{0," + str(k).encode() + rb"}[^ \n])"
+    )  # fmt: skip
     rest = i + rb"(-[ \n][^\n]*\n(?:(?!" + i + rb"-[ \n])[^\n]*\n)*)"
-    return re.compile(ops_item + b"|" + keys_item + b"|" + rest)
+    return re.compile(item + b"|" + rest)
 
 
 class NotItems(Exception):
@@ -123,25 +124,23 @@ class Items:
     def __init__(self, k: int, name: bytes, ref: bytes, mesh: bytes, gather: Any):
         self._pattern = _item_pattern(k, name, ref, mesh)
         self._col = k + 4  # where an op's or a key's `-` is
+        self._indent = b" " * k
         self._gather = gather  # columns._Gather: number texts of a column, checked at once
         self.ops = _Kind()
         self.keys = _Kind()
 
     def classify(self, texts: list[bytes], index: np.ndarray) -> np.ndarray:
-        """Per item text (its lines, indentation included) at ``index`` in ``frames``:
+        """Per item text (its lines after the indentation) at ``index`` in ``frames``:
         OPS, KEYS or 0 (left to the YAML loader)."""
-        found = self._pattern.findall(b"".join(texts))
+        found = self._pattern.findall(self._indent + self._indent.join(texts))
         if len(found) != len(texts):
             raise NotItems
         c = _columns(found, self._pattern.groups)
-        kind = np.where(_present(c[O_LINES]), self.OPS, 0)
-        kind[_present(c[K_LINES])] = self.KEYS
-        for code, into, first in ((self.OPS, self.ops, O_NAME), (self.KEYS, self.keys, K_NAME)):
-            sel = np.flatnonzero(kind == code)
-            if len(sel):
-                into.add(
-                    sel.tolist(), index[sel], c[first], c[first + 1], c[first + 2], c[first + 3]
-                )
+        kind = np.where(_present(c[LINES]), np.where(_present(c[OPS]), self.OPS, self.KEYS), 0)
+        for code, into in ((self.OPS, self.ops), (self.KEYS, self.keys)):
+            sel = kind == code
+            if sel.any():
+                into.add(sel, index[sel], c[NAME], c[REF], c[LINES], c[MESH])
         return kind
 
     def finish(self) -> None:
@@ -165,22 +164,24 @@ class _Kind:
         self.meshes: list[tuple[int, str]] = []
         self.blocks: list[bytes] = []
 
-    def add(self, sel: list[int], index: np.ndarray, names, refs, blocks, meshes) -> None:
+    def add(self, sel: np.ndarray, index: np.ndarray, names, refs, blocks, meshes) -> None:
+        """The items at ``sel`` (a mask over the columns of findall's groups)."""
         from .core_schema import resolve_plain
 
-        n0 = self.n
         self.index.append(index)
-        for j, s in enumerate(sel):
-            self.names.append(names[s])
-            self.blocks.append(blocks[s])
-            if refs[s]:
-                self.refs.append((n0 + j, refs[s].decode("ascii")))
-            if meshes[s]:
-                mesh = meshes[s].decode("ascii")
-                if resolve_plain(mesh) != mesh:
+        mask = sel.tolist()
+        self.names.extend(compress(names, mask))
+        self.blocks.extend(compress(blocks, mask))
+        number = np.cumsum(sel) - 1 + self.n
+        for col, into in ((refs, self.refs), (meshes, self.meshes)):
+            if col.count(b"") == len(col):
+                continue
+            for j in np.flatnonzero(sel & _present(col)).tolist():
+                text = col[j].decode("ascii")
+                if into is self.meshes and resolve_plain(text) != text:
                     raise NotItems  # `mesh: 1e5`: a number, the reader's error
-                self.meshes.append((n0 + j, mesh))
-        self.n += len(sel)
+                into.append((int(number[j]), text))
+        self.n += int(sel.sum())
 
 
 def _columns(found: list[tuple[bytes, ...]], n: int) -> list[list[bytes]]:
@@ -211,12 +212,10 @@ def _numbers(gather: Any, width: int, texts: Sequence[bytes], present: np.ndarra
     return np.empty((0, width)) if got is None else got[1]
 
 
-_ROT1 = frozenset((b"rotate_x", b"rotate_y", b"rotate_z"))
-
-
 class _OpsTable:
-    """Every op of the ops items: per top-level op its kind and value (numbers in column
-    0 of ``vals``, vectors in all 3; ``about``'s point), per about op its nested ops."""
+    """Every op of the ops items: per top-level op its kind code (:data:`KINDS`) and value
+    (numbers in column 0 of ``vals``, vectors in all 3; ``about``'s point), per about op
+    its nested ops (``nest_start``), the same way."""
 
     def __init__(self, blocks: list[bytes], col: int, gather: Any):
         text = b"".join(blocks)
@@ -224,42 +223,30 @@ class _OpsTable:
         lines = _OP_LINE.findall(text)
         if len(lines) != int(counts.sum()):
             raise NotItems  # pragma: no cover (the item pattern matched these lines)
-        kind, vec, num, about, flow = _columns(lines, 5)
+        kind, vec, num, flow = _columns(lines, 4)
         self.start = np.concatenate([[0], np.cumsum(counts)])
-        is_about = _present(about)
-        kind_arr = np.array(kind, dtype=object)
-        kind_arr[is_about] = b"about"
-        vec_at = _present(vec)
-        for j in np.flatnonzero(is_about).tolist():
-            vec[j] = about[j]
-        self.kind, self.vals, self.is_num = self._values(
-            kind_arr, vec, num, vec_at | is_about, gather
-        )
+        self.code, self.vals, self.is_num = self._values(kind, vec, num, gather)
         # nested ops of the about ops
+        is_about = self.code == 0
         texts = [f for f in flow if f]
         nest_counts = np.zeros(len(lines), dtype=np.int64)
         nest_counts[is_about] = [t.count(b"{") for t in texts]
         self.nest_start = np.concatenate([[0], np.cumsum(nest_counts)])
-        if texts:
-            sub = _FLOW_OP_RE.findall(b"\n".join(texts))
-            if len(sub) != int(nest_counts.sum()):
-                raise NotItems  # pragma: no cover
-            skind, svec, snum = _columns(sub, 3)
-            sk = np.array(skind, dtype=object)
-            self.sub_kind, self.sub_vals, self.sub_is_num = self._values(
-                sk, svec, snum, _present(svec), gather
-            )
-        else:
-            self.sub_kind, self.sub_vals, self.sub_is_num = [], np.empty((0, 3)), np.empty(0, bool)
+        sub = _FLOW_OP_RE.findall(b"\n".join(texts))
+        if len(sub) != int(nest_counts.sum()):
+            raise NotItems  # pragma: no cover
+        self.sub_code, self.sub_vals, self.sub_is_num = self._values(*_columns(sub, 3), gather)
 
     @staticmethod
     def _values(
-        kind: np.ndarray, vec: list[bytes], num: list[bytes], vec_at: np.ndarray, gather: Any
-    ) -> tuple[list[str], np.ndarray, np.ndarray]:
-        """(kinds as str, values (n, 3), is_num) of ops whose vectors are at ``vec_at``; a
-        kind given the other form of value is the entry reader's error."""
-        rot1 = np.fromiter((k in _ROT1 for k in kind), dtype=bool, count=len(kind))
-        scale = kind == b"scale"
+        kind: list[bytes], vec: list[bytes], num: list[bytes], gather: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(kind codes, values (n, 3), is_num) of ops; a kind given the other form of value
+        is the entry reader's error."""
+        code = np.fromiter(map(_CODE.__getitem__, kind), dtype=np.int64, count=len(kind))
+        vec_at = _present(vec)
+        rot1 = (code >= 3) & (code <= 5)
+        scale = code == 2
         if (rot1 & vec_at).any() or (~rot1 & ~scale & ~vec_at).any():
             raise NotItems  # rotate_x: [..] or translate: 5 (the reader's error)
         vals = np.empty((len(kind), 3))
@@ -268,11 +255,7 @@ class _OpsTable:
         if num_at.any():
             vals[num_at] = _numbers(gather, 1, num, num_at)
         vals[num_at & scale] = vals[num_at & scale][:, :1]  # a number scale: (s, s, s)
-        names = [k.decode("ascii") for k in kind]
-        return names, vals, num_at & rot1
-
-    def count(self) -> int:
-        return len(self.start) - 1
+        return code, vals, num_at & rot1
 
     def ops_of(self, j: int, locator: Any, base: tuple[Any, ...]) -> list[Op]:
         """The ops of item ``j`` as the entry reader builds them (``base``: the YAML path
@@ -281,15 +264,16 @@ class _OpsTable:
         t0 = int(self.start[j])
         for t in range(t0, int(self.start[j + 1])):
             path = base + (t - t0,)
-            kind = self.kind[t]
-            if kind != "about":
-                out.append(Op(kind, self._value(t, False), source=_Where(locator, -1, path)))
+            code = int(self.code[t])
+            if code:
+                value = self._value(t, False)
+                out.append(Op(KINDS[code], value, source=_Where(locator, -1, path)))
                 continue
             sub = []
             s0 = int(self.nest_start[t])
             for s in range(s0, int(self.nest_start[t + 1])):
                 src = _Where(locator, -1, path + ("ops", s - s0))
-                sub.append(Op(self.sub_kind[s], self._value(s, True), source=src))
+                sub.append(Op(KINDS[int(self.sub_code[s])], self._value(s, True), source=src))
             point = tuple(self.vals[t].tolist())
             out.append(Op("about", point, ops=tuple(sub), source=_Where(locator, -1, path)))
         return out
@@ -302,14 +286,8 @@ class _OpsTable:
         """Each item's local matrix ``ops[0]·ops[1]·…`` (``about p: X`` is
         ``T(p)·X·T(-p)``), computed as :func:`~xformtree.transform.ops.ops_matrices`
         computes it: leaf matrices by kind, products one position at a time."""
-        names = [
-            "translate",
-            "about",
-            *sorted({*self.kind, *self.sub_kind} - {"translate", "about"}),
-        ]
-        code_of = {k: i for i, k in enumerate(names)}
-        top = np.fromiter(map(code_of.__getitem__, self.kind), dtype=np.int64, count=len(self.kind))
-        is_about = top == 1
+        top = self.code
+        is_about = top == 0
         nest = np.diff(self.nest_start)
         width = np.where(is_about, nest + 2, 1)  # T(p), the nested ops, T(-p)
         leaf_start = np.concatenate([[0], np.cumsum(width)])
@@ -320,21 +298,20 @@ class _OpsTable:
         code[leaf_start[plain]] = top[plain]
         vals[leaf_start[plain]] = self.vals[plain]
         ab = np.flatnonzero(is_about)
-        code[leaf_start[ab]] = 0
+        code[leaf_start[ab]] = _TRANSLATE
         vals[leaf_start[ab]] = self.vals[ab]
-        code[leaf_start[ab + 1] - 1] = 0
+        code[leaf_start[ab + 1] - 1] = _TRANSLATE
         vals[leaf_start[ab + 1] - 1] = -self.vals[ab]
         if len(ab):  # nested ops, in order, after each about's T(p)
             owner = np.repeat(ab, nest[ab])
             pos = np.arange(len(owner)) - np.repeat(self.nest_start[ab], nest[ab])
             at = leaf_start[owner] + 1 + pos
-            sub = map(code_of.__getitem__, self.sub_kind)
-            code[at] = np.fromiter(sub, dtype=np.int64, count=len(self.sub_kind))
+            code[at] = self.sub_code
             vals[at] = self.sub_vals
         leaf = np.empty((n_leaf, 4, 4))
         for c in np.unique(code).tolist():
             sel = np.flatnonzero(code == c)
-            leaf[sel] = _leaf(names[c], vals[sel])
+            leaf[sel] = _leaf(KINDS[c], vals[sel])
         first = leaf_start[self.start]  # each item's first leaf
         length = np.diff(first)
         out = np.empty((len(length), 4, 4))

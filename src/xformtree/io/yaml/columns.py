@@ -259,7 +259,7 @@ def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | N
         kind = np.zeros(len(found), dtype=np.int8)  # 0: a row, else Items.OPS, .KEYS or -1
         left = np.flatnonzero(~regular)
         if len(left):
-            got = items.classify([indent + other[j] for j in left.tolist()], left + item)
+            got = items.classify(list(map(other.__getitem__, left.tolist())), left + item)
             kind[left] = np.where(got == 0, -1, got)
         col = kind >= 0
         n_col = int(col.sum())
