@@ -283,6 +283,11 @@ ERRORS = [
     ("      - {time: ", "      - {time: -100, translate: [0, 0, 0], time2: "),
     ("      - {time: ", "      - {time: 1e999, "),
     ("    ops:\n", "    ops:\n      - rotate_q: 3\n"),  # an unknown kind
+    # an empty list is the reader's error, not an absent value
+    ("      - translate: [", "      - translate: []  # ["),
+    ("      - {time: 0, translate: [", "      - {time: 0, translate: [], rotate: ["),
+    ("ops: [{", "ops: [{translate: []}, {"),
+    ("    translate: [", "    translate: []  # ["),
 ]
 
 

@@ -41,14 +41,14 @@ from .records import _Where
 __all__ = ["Items"]
 
 _NUM = rb"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
-_VEC = rb"\[[^\]\n]*\]"
+_VEC = rb"\[[^\]\n]+\]"
 _TAIL = rb"[ ]*(?:(?<=[ ])#[ -~]*)?\n"
 _BLANKS = rb"(?:[ ]*(?:#[ -~]*)?\n)*+"
 _KIND = rb"translate|rotate_[xyz]|scale|" + b"|".join(
     b"rotate_" + o.encode() for o in ROTATE_ORDERS
 )
 #: A one-key flow mapping of a nested op list: kind, vector, number.
-_FLOW_OP = rb"\{[ ]*(" + _KIND + rb"):[ ]+(?:\[([^\]\n]*)\]|(" + _NUM + rb"))[ ]*\}"
+_FLOW_OP = rb"\{[ ]*(" + _KIND + rb"):[ ]+(?:\[([^\]\n]+)\]|(" + _NUM + rb"))[ ]*\}"
 
 
 def _nocap(p: bytes) -> bytes:
@@ -60,7 +60,7 @@ _FLOW_OPS = rb"\[[ ]*" + _nocap(_FLOW_OP) + rb"(?:[ ]*,[ ]*" + _nocap(_FLOW_OP) 
 #: One line of an op list (the item pattern checked it): kind (empty: ``about``), vector,
 #: number, and about's nested flow list.
 _OP_LINE = re.compile(
-    rb"[ ]*-[ ](?:(" + _KIND + rb")|about):[ ]+(?:\[([^\]\n]*)\]|(" + _NUM + rb"))" + _TAIL
+    rb"[ ]*-[ ](?:(" + _KIND + rb")|about):[ ]+(?:\[([^\]\n]+)\]|(" + _NUM + rb"))" + _TAIL
     + rb"(?(1)|[ ]*ops:[ ]+(" + _FLOW_OPS + rb")" + _TAIL + rb")"
 )  # fmt: skip
 #: Op kinds by code (0: about).
@@ -71,10 +71,10 @@ _CODE = {k.encode(): i for i, k in enumerate(KINDS)} | {b"": 0}
 _TRANSLATE = 1
 _KEY = (
     rb"\{[ ]*time:[ ]+(" + _NUM + rb")"
-    rb"(?:[ ]*,[ ]+translate:[ ]+\[([^\]\n]*)\])?"
-    rb"(?:[ ]*,[ ]+rotate:[ ]+\[([^\]\n]*)\])?"
-    rb"(?:[ ]*,[ ]+scale:[ ]+(?:\[([^\]\n]*)\]|(" + _NUM + rb")))?"
-    rb"(?:[ ]*,[ ]+pivot:[ ]+\[([^\]\n]*)\])?[ ]*\}"
+    rb"(?:[ ]*,[ ]+translate:[ ]+\[([^\]\n]+)\])?"
+    rb"(?:[ ]*,[ ]+rotate:[ ]+\[([^\]\n]+)\])?"
+    rb"(?:[ ]*,[ ]+scale:[ ]+(?:\[([^\]\n]+)\]|(" + _NUM + rb")))?"
+    rb"(?:[ ]*,[ ]+pivot:[ ]+\[([^\]\n]+)\])?[ ]*\}"
 )
 #: One line of a keyframes list: time, translate, rotate, scale vector, scale number, pivot.
 _KEY_LINE = re.compile(rb"[ ]*-[ ]" + _KEY + _TAIL)

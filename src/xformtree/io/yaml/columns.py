@@ -60,8 +60,9 @@ _ID = rb"[A-Za-z_][A-Za-z0-9_]*"
 _NAME = rb'"' + _ID + rb'"|\'' + _ID + rb"'|(?!" + _WORDS + rb")" + _ID
 _REF = rb"(?!" + _WORDS + rb")/?" + _ID + rb"(?:/" + _ID + rb")*"
 _NUM = rb"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
-#: A flow sequence, its numbers checked per column afterwards (see :class:`_Gather`).
-_VEC = rb"\[([^\]\n]*)\]"
+#: A flow sequence, its numbers checked per column afterwards (see :class:`_Gather`); not
+#: empty (``[]`` is an empty list: the reader's error, not an absent key).
+_VEC = rb"\[([^\]\n]+)\]"
 _ORDER = b"|".join(o.encode() for o in ROTATE_ORDERS)
 _MESH = rb"[A-Za-z0-9_./][A-Za-z0-9_./-]*"
 #: The rest of a line: spaces, a comment after a space.
