@@ -64,6 +64,9 @@ _NUM = rb"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
 #: empty (``[]`` is an empty list: the reader's error, not an absent key).
 _VEC = rb"\[([^\]\n]+)\]"
 _ORDER = b"|".join(o.encode() for o in ROTATE_ORDERS)
+_ORDERS = [o.encode() for o in ROTATE_ORDERS]
+#: rotate_order as written -> its index in _ORDERS (none written: xyz)
+_ORDER_CODE = {o: i for i, o in enumerate(_ORDERS)} | {b"": _ORDERS.index(b"xyz")}
 _MESH = rb"[A-Za-z0-9_./][A-Za-z0-9_./-]*"
 #: The rest of a line: spaces, a comment after a space.
 _TAIL = rb"[ ]*(?:(?<=[ ])#[ -~]*)?\n"
@@ -288,17 +291,23 @@ def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | N
             g.add(row, _present(c[col]), c[col])
         r_present = _present(c[R])
         if r_present.any():
-            orders = np.array(c[ORDER])
-            for o in np.unique(orders[r_present]).tolist():
-                sel = r_present & (orders == o)
-                rot.setdefault(o or b"xyz", _Gather()).add(row, sel, c[R])
-        for j in np.flatnonzero(_present(c[PARENT])).tolist():
-            rows.refs.append((int(row[j]), c[PARENT][j].decode("ascii")))
-        for j in np.flatnonzero(_present(c[MESH])).tolist():
-            mesh = c[MESH][j].decode("ascii")
-            if resolve_plain(mesh) != mesh:
-                return None  # `mesh: 1e5`: a number, the reader's error
-            rows.meshes.append((int(row[j]), mesh))
+            orders = c[ORDER]
+            if orders.count(b"") == len(orders):  # rotate_order nowhere: all xyz
+                rot.setdefault(b"xyz", _Gather()).add(row, r_present, c[R])
+            else:
+                code = np.fromiter(map(_ORDER_CODE.__getitem__, orders), np.int64, len(orders))
+                for o in np.unique(code[r_present]).tolist():
+                    sel = r_present & (code == o)
+                    rot.setdefault(_ORDERS[o], _Gather()).add(row, sel, c[R])
+        if c[PARENT].count(b"") != len(found):
+            for j in np.flatnonzero(_present(c[PARENT])).tolist():
+                rows.refs.append((int(row[j]), c[PARENT][j].decode("ascii")))
+        if c[MESH].count(b"") != len(found):
+            for j in np.flatnonzero(_present(c[MESH])).tolist():
+                mesh = c[MESH][j].decode("ascii")
+                if resolve_plain(mesh) != mesh:
+                    return None  # `mesh: 1e5`: a number, the reader's error
+                rows.meshes.append((int(row[j]), mesh))
         rows.n += int(regular.sum())
         item += len(found)
         a = b
