@@ -175,7 +175,7 @@ class _Gather:
     def add(self, rows: np.ndarray, present: np.ndarray, col: Sequence[bytes]) -> None:
         if present.any():
             self.rows.append(rows[present])
-            self.text.append(b"\n".join(compress(col, present)))
+            self.text.extend(compress(col, present))
 
     def arrays(self, width: int) -> tuple[np.ndarray, np.ndarray] | None:
         if not self.rows:
@@ -227,8 +227,8 @@ def scan(src: bytes, name: str) -> Rows | None:
 def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | None:
     pattern = _item_pattern(k)
     next_item = re.compile(rb"\n {%d}-[ \n]" % k)
-    starts1 = b"\n" + b" " * k + b"- "
-    starts2 = b"\n" + b" " * k + b"-\n"
+    # inside the block, every line indented k with a dash starts an item (`ends` in scan)
+    starts = b"\n" + b" " * k + b"-"
     indent = b" " * k
     marker = _marker(src)
     rows = Rows()
@@ -252,7 +252,7 @@ def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | N
             if n is not None:
                 b = n.start() + 1
         found = pattern.findall(src, a, b)
-        count = src.count(starts1, a - 1, b - 1) + src.count(starts2, a - 1, b - 1)
+        count = src.count(starts, a - 1, b - 1)
         if len(found) != count:
             return None
         c = _columns(found, pattern.groups)
