@@ -24,6 +24,7 @@ from xformtree.io.yaml import columns
 from xformtree.io.yaml.column_items import Items
 from xformtree.io.yaml.parser import YamlDoc, read_source
 from xformtree.io.yaml.read import _read, load_yaml_scene
+from xformtree.scene.check import check_loaded
 from xformtree.transform.ops import ROTATE_ORDERS
 
 N_ITEMS = 1500
@@ -225,6 +226,17 @@ def test_ops_and_keyframes_items_read_as_the_loader_reads_them(tmp_path, seed):
     items = _taken(p)
     assert items.ops.n > N_ITEMS // 8 and items.keys.n > N_ITEMS // 8  # the columns read them
     assert_same(column_scene(p), exact_scene(p))
+
+
+@pytest.mark.parametrize("seed", [20, 21])
+def test_check_finds_the_same(tmp_path, seed):
+    """check's screening (the op table: column ops made into Op objects when asked for)
+    reports what it reports on the loader's scene."""
+    p = write(tmp_path, scene_text(seed))
+    a, b = column_scene(p), exact_scene(p)
+    for t in (None, 0.5, 12.0):
+        found = check_loaded(a, t)
+        assert found and found == check_loaded(b, t)
 
 
 @pytest.mark.parametrize("seed", [10, 11])

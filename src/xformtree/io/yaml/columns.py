@@ -17,13 +17,16 @@ optional but ``name`` (which opens the item: ``- name: n0``)::
 with decimal numbers only (YAML 1.2 core ints and floats, no ``.inf``/``.nan``/``0x``),
 ASCII comments after a value or on lines of their own, blank lines, and nothing else:
 no anchors, aliases, tags, quotes (but around a name), multi-line scalars or flow
-mappings. Such text has one reading in YAML 1.2, the one read here.
+mappings. Such text has one reading in YAML 1.2, the one read here. The items with
+``ops:`` or ``keyframes:`` of the regular shapes :mod:`.column_items` describes are read
+as columns too (by that module, from the items this module's pattern leaves).
 
 Every other item, and the rest of the document, is parsed by
 :func:`~xformtree.io.yaml.parser.load_yaml` from a *placeholder text*: the source with each
 run of regular items replaced by one item ``- MARKER`` (a plain string found nowhere in
-the source). That document must have, as its ``frames`` list, exactly the items counted
-here, the marker exactly where the runs were. A marker line is a sequence entry only in
+the source; a run is consecutive items read as columns, of any of the three shapes).
+That document must have, as its ``frames`` list, exactly the items counted here, the
+marker exactly where the runs were. A marker line is a sequence entry only in
 the block context a regular item occupies, and a regular item ends where its mapping must
 end (the next line that is not blank or a comment is indented at most as the item), so
 the document reads the same with the runs put back; anything else (a run swallowed by a

@@ -112,11 +112,17 @@ class _OpTables(_Values):
         from ...rotation.euler import parse_seq
 
         defs = self.defs
-        table = OpTable(len(defs), np.asarray(def_of, dtype=np.int64), meshes_checked=True)
-        if not defs:
+        n_rows = len(defs) + self.n_virtual  # virtual row r: def row_def0 + r, sample r
+        table = OpTable(n_rows, np.asarray(def_of, dtype=np.int64), meshes_checked=True)
+        if not n_rows:
             return table
         first = np.fromiter((rec.sample for rec in defs), dtype=np.int64, count=len(defs))
         sample_def = np.asarray(self.sample_def, dtype=np.int64)
+        if self.n_virtual:
+            rows = np.arange(self.n_virtual)
+            first = np.concatenate([first, rows])
+            sample_def = sample_def.copy()
+            sample_def[rows] = self.row_def0 + rows
 
         def firsts(samples: Any) -> tuple[np.ndarray, np.ndarray]:
             """(defs, positions) of the samples that are their def's first (its ops)."""

@@ -22,9 +22,11 @@ joins a path up the parent chain when asked (a chain d levels deep would hold O(
 characters of paths: ~3·10^10 for 100,000 levels).
 
 Big flat scenes: :func:`load_yaml_scene` first tries :mod:`.columns`, which reads the
-regular TRS items of the top-level ``frames`` list straight into arrays and leaves the rest
-of the document to the YAML loader; the reader takes those rows as whole columns
-(:mod:`.rows`: no record per row when no entry has a ``parent:``). The Scene is the same
+regular TRS items of the top-level ``frames`` list straight into arrays (and its regular
+``ops`` and ``keyframes`` items into op and key tables, :mod:`.column_items`) and leaves
+the rest of the document to the YAML loader; the reader takes those rows as whole columns
+(:mod:`.rows`: no record per row when no entry has a ``parent:``; one record per ops or
+keyframes item, whose ops are made when asked for). The Scene is the same
 either way; anything the reader would refuse there is reported by reading the whole text
 as usual (errors and their locations are the exact reader's).
 
