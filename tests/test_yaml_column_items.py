@@ -13,6 +13,7 @@ findings must be the same; errors the same message at the same place.
 
 from __future__ import annotations
 
+import gc
 import random
 from pathlib import Path
 
@@ -26,6 +27,16 @@ from xformtree.io.yaml.parser import YamlDoc, read_source
 from xformtree.io.yaml.read import _read, load_yaml_scene
 from xformtree.scene.check import check_loaded
 from xformtree.transform.ops import ROTATE_ORDERS
+
+
+@pytest.fixture(autouse=True)
+def _collect():
+    """The scenes of a test collected after it (a scene and its findings refer to each
+    other): the process's peak memory stays that of one test, which the memory bounds of
+    later tests' child processes inherit."""
+    yield
+    gc.collect()
+
 
 N_ITEMS = 1500
 TIMES = (None, -1.0, 0.0, 0.5, 1.0, 2.5, 6.0, 12.0, 13.5, 40.0)

@@ -281,7 +281,7 @@ class _OpsDef(_Def):
     """An ops item read as columns: its ops are made when asked for (see
     :meth:`~.column_items._OpsTable.ops_of`)."""
 
-    __slots__ = ("_made", "_j")
+    __slots__ = ("_table", "_j")
     up = -1
     base = ("frames",)
     proto = None
@@ -295,7 +295,8 @@ class _OpsDef(_Def):
 
     @property  # type: ignore[override]
     def ops(self) -> list[Op]:
-        return self._made.table.ops_of(self._j, self._made.locator, ("frames", self.idx, "ops"))
+        table, locator = self._table
+        return table.ops_of(self._j, locator, ("frames", self.idx, "ops"))  # type: ignore[no-any-return]
 
 
 class _KeysDef(_Def):
@@ -326,7 +327,7 @@ class _ItemDefs:
         o, k = items.ops, items.keys
         self.o = (_names(o.names), _index(o.index), dict(o.refs), dict(o.meshes))
         self.k = (_names(k.names), _index(k.index), dict(k.refs), dict(k.meshes))
-        self.table = getattr(items, "ops_table", None)
+        self.table_of_ops = (getattr(items, "ops_table", None), self.locator)
         keys = getattr(items, "keys_table", None)
         if keys is not None:
             self.kstart = keys.start.tolist()
@@ -343,7 +344,7 @@ class _ItemDefs:
         rec.mesh = meshes.get(j) if meshes else None
         rec.fp = -1
         rec.flat = None
-        rec._made = self
+        rec._table = self.table_of_ops  # not self: no reference cycle through the defs
         rec._j = j
         defs = self.defs
         d = len(defs)
