@@ -334,6 +334,7 @@ def test_errors_are_the_loaders(tmp_path, old, new):
         "  - name: n7\n    ops:\n      - rotate_x: 1\n",  # a duplicate name
     ],
 )
+@pytest.mark.filterwarnings("ignore:overflow encountered in matmul")  # the loader's product
 def test_refused_items_are_the_loaders_errors(tmp_path, item):
     text = scene_text(3)
     at = text.index("  - name: ", len(text) // 2)
