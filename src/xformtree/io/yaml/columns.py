@@ -178,7 +178,7 @@ class _Gather:
     def add(self, rows: np.ndarray, present: np.ndarray, col: Sequence[bytes]) -> None:
         if present.any():
             self.rows.append(rows[present])
-            self.text.extend(compress(col, present))
+            self.text.append(b"\n".join(compress(col, present)))  # small objects freed
 
     def arrays(self, width: int) -> tuple[np.ndarray, np.ndarray] | None:
         if not self.rows:
