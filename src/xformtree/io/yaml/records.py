@@ -257,6 +257,7 @@ class _ReaderBase:
         self.row_def0 = 0
         self.n_virtual = 0
         self.top_items: list[Any] = []
+        self.col_ops: list[int] = []  # the defs of ops items read as columns (rows.py)
 
     def _def_name(self, d: int) -> str:
         return self.rows.names[d - self.row_def0] if d >= len(self.defs) else self.defs[d].name

@@ -1,11 +1,15 @@
 """The regular items of a big flat scene (:class:`~.columns.Rows`) in the reader.
 
 Their TRS numbers go into the reader's columns as whole arrays; row ``r`` is TRS sample
-``r`` (samples ``0 … rows.n - 1`` are reserved for them before anything else is read).
+``r`` (samples ``0 … rows.n - 1`` are reserved for them before anything else is read), and
+key ``k`` of the keyframes items read as columns is sample ``rows.n + k`` (reserved next).
 
 When no entry of ``frames`` has a ``parent:``, rows are *virtual*: no per-row record is
 made; row ``r`` is def ``row_def0 + r``, after every written def, a root without children.
-Otherwise every row becomes a :class:`_RowDef` (flat references need their records).
+Otherwise every row becomes a :class:`_RowDef` (flat references need their records). Each
+ops or keyframes item read as columns is a def of its own (:class:`_OpsDef`, whose ops
+are made from the op table when asked for, and :class:`_KeysDef`), made in file order
+among the other entries; their local matrices come from the op table at once.
 """
 
 from __future__ import annotations
@@ -202,7 +206,7 @@ class _Rows:
     def _column_ops(self, n_defs: int) -> tuple[np.ndarray, np.ndarray] | None:
         """The local matrices of the ops items read as columns: (per def, its row in the
         matrices or -1; the matrices), or None when there are none."""
-        ops = getattr(self, "col_ops", None)
+        ops = self.col_ops  # type: ignore[attr-defined]
         if not ops:
             return None
         table = self.rows.items.ops_table  # type: ignore[union-attr]
