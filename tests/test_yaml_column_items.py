@@ -111,9 +111,9 @@ def _keys_item(rng: random.Random, i: int, refs: list[str] | None) -> str:
     """A keyframes item of the shape the columns read."""
     lines = _head(rng, i, refs)
     lines.append("    keyframes:" + rng.choice(["", "  # keys"]))
-    channels = tuple(
-        c for c in ("translate", "rotate", "scale", "pivot") if rng.random() < 0.6
-    ) or ("translate",)
+    channels = tuple(c for c in ("translate", "rotate", "scale", "pivot") if rng.random() < 0.6)
+    if not channels and rng.random() < 0.8:  # keys of no channel: now and then
+        channels = ("translate",)
     t = rng.choice([-3, 0, 0, 1])
     for _ in range(rng.randint(1, 4)):
         shown = str(t) if rng.random() < 0.7 else f"{t}.0"
