@@ -190,7 +190,8 @@ def _columns(found: list[tuple[bytes, ...]], n: int) -> list[list[bytes]]:
 
 
 def _present(col: Sequence[bytes]) -> np.ndarray:
-    return np.fromiter(map(len, col), dtype=np.int64, count=len(col)) > 0
+    """Which of a findall column's texts are not empty (the group took part)."""
+    return np.asarray(np.array(col, dtype=object) != b"", dtype=bool)
 
 
 def _counts(blocks: list[bytes], text: bytes, col: int) -> np.ndarray:

@@ -46,7 +46,7 @@ import numpy as np
 
 from ...errors import XformtreeError
 from ...transform.ops import ROTATE_ORDERS
-from .column_items import Items, NotItems, _columns
+from .column_items import Items, NotItems, _columns, _present
 from .core_schema import resolve_plain
 from .parser import FAST_MIN_BYTES, load_yaml
 
@@ -260,7 +260,7 @@ def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | N
             return None
         c = _columns(found, pattern.groups)
         other = c[OTHER]
-        regular = np.fromiter(map(len, other), dtype=np.int64, count=len(other)) == 0
+        regular = ~_present(other)
         row = np.cumsum(regular) - 1 + rows.n
         index.append(np.flatnonzero(regular) + item)
         kind = np.zeros(len(found), dtype=np.int8)  # 0: a row, else Items.OPS, .KEYS or -1
@@ -350,10 +350,6 @@ def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | N
         if got is not None:
             rows.rotate[o.decode("ascii")] = got
     return rows
-
-
-def _present(col: Sequence[bytes]) -> np.ndarray:
-    return np.fromiter(map(len, col), dtype=np.int64, count=len(col)) > 0
 
 
 def _names(names: list[bytes]) -> list[str]:
