@@ -232,8 +232,9 @@ class _Reader(_Rows, _Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Fi
         first_out = np.full(len(defs) + self.n_virtual, -1, dtype=np.int64)
         kids_of: dict[int, list[int]] = {}
         if self.n_virtual:
-            self._check_unique_rows(roots)
-            # every root a frame without children (no `parent:` anywhere: no flat ones)
+            # every root a frame without children (no `parent:` anywhere: no flat ones):
+            # the frames are the roots, whose names the Scene checks unique (a duplicate
+            # is its error, and the whole text's reading then reports it where it is)
             if all(
                 type(r) is range or not defs[r].kids and defs[r].instance is None for r in roots
             ):
@@ -244,6 +245,7 @@ class _Reader(_Rows, _Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Fi
                 first_out[order] = np.arange(len(order))
                 self.first_out = first_out
                 return order, np.full(len(order), -1, dtype=np.int64)  # type: ignore[return-value]
+            self._check_unique_rows(roots)
             runs = roots
         else:
             self._check_unique(roots, "")
