@@ -17,13 +17,16 @@ optional but ``name`` (which opens the item: ``- name: n0``)::
 with decimal numbers only (YAML 1.2 core ints and floats, no ``.inf``/``.nan``/``0x``),
 ASCII comments after a value or on lines of their own, blank lines, and nothing else:
 no anchors, aliases, tags, quotes (but around a name), multi-line scalars or flow
-mappings. Such text has one reading in YAML 1.2, the one read here.
+mappings. Such text has one reading in YAML 1.2, the one read here. The items with
+``ops:`` or ``keyframes:`` of the regular shapes :mod:`.column_items` describes are read
+as columns too (by that module, from the items this module's pattern leaves).
 
 Every other item, and the rest of the document, is parsed by
 :func:`~xformtree.io.yaml.parser.load_yaml` from a *placeholder text*: the source with each
 run of regular items replaced by one item ``- MARKER`` (a plain string found nowhere in
-the source). That document must have, as its ``frames`` list, exactly the items counted
-here, the marker exactly where the runs were. A marker line is a sequence entry only in
+the source; a run is consecutive items read as columns, of any of the three shapes).
+That document must have, as its ``frames`` list, exactly the items counted here, the
+marker exactly where the runs were. A marker line is a sequence entry only in
 the block context a regular item occupies, and a regular item ends where its mapping must
 end (the next line that is not blank or a comment is indented at most as the item), so
 the document reads the same with the runs put back; anything else (a run swallowed by a
@@ -35,6 +38,7 @@ with the YAML loader instead, which reports them as it always does.
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from itertools import compress
 from typing import Any
 
@@ -42,6 +46,7 @@ import numpy as np
 
 from ...errors import XformtreeError
 from ...transform.ops import ROTATE_ORDERS
+from .column_items import Items, NotItems, _columns, _present
 from .core_schema import resolve_plain
 from .parser import FAST_MIN_BYTES, load_yaml
 
@@ -58,9 +63,13 @@ _ID = rb"[A-Za-z_][A-Za-z0-9_]*"
 _NAME = rb'"' + _ID + rb'"|\'' + _ID + rb"'|(?!" + _WORDS + rb")" + _ID
 _REF = rb"(?!" + _WORDS + rb")/?" + _ID + rb"(?:/" + _ID + rb")*"
 _NUM = rb"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
-#: A flow sequence, its numbers checked per column afterwards (see :class:`_Gather`).
-_VEC = rb"\[([^\]\n]*)\]"
+#: A flow sequence, its numbers checked per column afterwards (see :class:`_Gather`); not
+#: empty (``[]`` is an empty list: the reader's error, not an absent key).
+_VEC = rb"\[([^\]\n]+)\]"
 _ORDER = b"|".join(o.encode() for o in ROTATE_ORDERS)
+_ORDERS = [o.encode() for o in ROTATE_ORDERS]
+#: rotate_order as written -> its index in _ORDERS (none written: xyz)
+_ORDER_CODE = {o: i for i, o in enumerate(_ORDERS)} | {b"": _ORDERS.index(b"xyz")}
 _MESH = rb"[A-Za-z0-9_./][A-Za-z0-9_./-]*"
 #: The rest of a line: spaces, a comment after a space.
 _TAIL = rb"[ ]*(?:(?<=[ ])#[ -~]*)?\n"
@@ -121,7 +130,9 @@ class Rows:
     ``pivot``: (rows, values (m, 3 or 4)) of the rows that author them (a number scale is
     three equal numbers); ``rotate``: per rotate order, (rows, angles (m, 3)) in degrees
     as written. ``data`` is the placeholder document's data, whose ``frames`` holds
-    :attr:`RUN` where each run of rows was; ``runs``, the (first, end) rows of each.
+    :attr:`RUN` where each run of items read as columns was; ``runs``, the (first, end)
+    of each in the sequence of those items, whose ``kinds`` say what each is (0 a row,
+    ``Items.OPS``, ``Items.KEYS``: an item of :attr:`items`, see :mod:`.column_items`).
     """
 
     RUN = object()
@@ -138,6 +149,8 @@ class Rows:
         self.scale: tuple[np.ndarray, np.ndarray] | None = None
         self.pivot: tuple[np.ndarray, np.ndarray] | None = None
         self.runs: list[tuple[int, int]] = []
+        self.kinds: np.ndarray = np.empty(0, dtype=np.int8)
+        self.items: Items | None = None
         self.data: Any = None
 
     def mask(self) -> np.ndarray:
@@ -162,10 +175,10 @@ class _Gather:
         self.rows: list[np.ndarray] = []
         self.text: list[bytes] = []
 
-    def add(self, rows: np.ndarray, present: np.ndarray, col: tuple[bytes, ...]) -> None:
+    def add(self, rows: np.ndarray, present: np.ndarray, col: Sequence[bytes]) -> None:
         if present.any():
             self.rows.append(rows[present])
-            self.text.append(b"\n".join(compress(col, present)))
+            self.text.append(b"\n".join(compress(col, present)))  # small objects freed
 
     def arrays(self, width: int) -> tuple[np.ndarray, np.ndarray] | None:
         if not self.rows:
@@ -210,15 +223,15 @@ def scan(src: bytes, name: str) -> Rows | None:
         return None
     try:
         return _scan_items(src, name, k, start, end)
-    except _NotRows:
+    except (_NotRows, NotItems):
         return None
 
 
 def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | None:
     pattern = _item_pattern(k)
     next_item = re.compile(rb"\n {%d}-[ \n]" % k)
-    starts1 = b"\n" + b" " * k + b"- "
-    starts2 = b"\n" + b" " * k + b"-\n"
+    # inside the block, every line indented k with a dash starts an item (`ends` in scan)
+    starts = b"\n" + b" " * k + b"-"
     indent = b" " * k
     marker = _marker(src)
     rows = Rows()
@@ -229,6 +242,9 @@ def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | N
     pieces: list[bytes] = [src[:start]]
     expect: list[bool] = []  # per item of the placeholder's frames: a marker?
     runs = rows.runs
+    items = Items(k, _NAME, _REF, _MESH, _Gather)
+    kinds: list[np.ndarray] = []
+    n_seen = 0  # items read as columns so far
     item = 0
     a = start
     while a < end:
@@ -239,20 +255,29 @@ def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | N
             if n is not None:
                 b = n.start() + 1
         found = pattern.findall(src, a, b)
-        count = src.count(starts1, a - 1, b - 1) + src.count(starts2, a - 1, b - 1)
+        count = src.count(starts, a - 1, b - 1)
         if len(found) != count:
             return None
-        c = list(zip(*found, strict=True))
+        c = _columns(found, pattern.groups)
         other = c[OTHER]
-        regular = np.fromiter(map(len, other), dtype=np.int64, count=len(other)) == 0
-        if item == 0 and 2 * int(regular.sum()) < len(found):
-            return None  # mostly other items: the split would not pay
+        regular = ~_present(other)
         row = np.cumsum(regular) - 1 + rows.n
         index.append(np.flatnonzero(regular) + item)
+        kind = np.zeros(len(found), dtype=np.int8)  # 0: a row, else Items.OPS, .KEYS or -1
+        left = np.flatnonzero(~regular)
+        if len(left):
+            got = items.classify(list(map(other.__getitem__, left.tolist())), left + item)
+            kind[left] = np.where(got == 0, -1, got)
+        col = kind >= 0
+        n_col = int(col.sum())
+        if item == 0 and 2 * n_col < len(found):
+            return None  # mostly other items: the split would not pay
+        kinds.append(kind[col])
+        seq = np.cumsum(col) - 1 + n_seen
         prev = 0
-        for j in [*np.flatnonzero(~regular).tolist(), len(found)]:
-            if j > prev:  # items prev..j-1 are rows
-                r0, r1 = int(row[prev]), int(row[j - 1]) + 1
+        for j in [*np.flatnonzero(~col).tolist(), len(found)]:
+            if j > prev:  # items prev..j-1 are read as columns
+                r0, r1 = int(seq[prev]), int(seq[j - 1]) + 1
                 if runs and expect[-1] and runs[-1][1] == r0:
                     runs[-1] = (runs[-1][0], r1)
                 else:
@@ -263,27 +288,35 @@ def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | N
                 expect.append(False)
                 pieces.append(indent + other[j])
             prev = j + 1
+        n_seen += n_col
         names.extend(filter(None, c[NAME]))
         for col, g in cols.items():
             g.add(row, _present(c[col]), c[col])
         r_present = _present(c[R])
         if r_present.any():
-            orders = np.array(c[ORDER])
-            for o in np.unique(orders[r_present]).tolist():
-                sel = r_present & (orders == o)
-                rot.setdefault(o or b"xyz", _Gather()).add(row, sel, c[R])
-        for j in np.flatnonzero(_present(c[PARENT])).tolist():
-            rows.refs.append((int(row[j]), c[PARENT][j].decode("ascii")))
-        for j in np.flatnonzero(_present(c[MESH])).tolist():
-            mesh = c[MESH][j].decode("ascii")
-            if resolve_plain(mesh) != mesh:
-                return None  # `mesh: 1e5`: a number, the reader's error
-            rows.meshes.append((int(row[j]), mesh))
+            orders = c[ORDER]
+            if orders.count(b"") == len(orders):  # rotate_order nowhere: all xyz
+                rot.setdefault(b"xyz", _Gather()).add(row, r_present, c[R])
+            else:
+                code = np.fromiter(map(_ORDER_CODE.__getitem__, orders), np.int64, len(orders))
+                for o in np.unique(code[r_present]).tolist():
+                    sel = r_present & (code == o)
+                    rot.setdefault(_ORDERS[o], _Gather()).add(row, sel, c[R])
+        if c[PARENT].count(b"") != len(found):
+            for j in np.flatnonzero(_present(c[PARENT])).tolist():
+                rows.refs.append((int(row[j]), c[PARENT][j].decode("ascii")))
+        if c[MESH].count(b"") != len(found):
+            for j in np.flatnonzero(_present(c[MESH])).tolist():
+                mesh = c[MESH][j].decode("ascii")
+                if resolve_plain(mesh) != mesh:
+                    return None  # `mesh: 1e5`: a number, the reader's error
+                rows.meshes.append((int(row[j]), mesh))
         rows.n += int(regular.sum())
         item += len(found)
         a = b
     if rows.n == 0:
         return None
+    items.finish()
     pieces.append(src[end:])
     text = b"".join(pieces)
     del pieces
@@ -302,6 +335,8 @@ def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | N
     data["frames"] = [Rows.RUN if want else v for v, want in zip(frames, expect, strict=True)]
     rows.data = data
     rows.index = np.concatenate(index)
+    rows.kinds = np.concatenate(kinds)
+    rows.items = items
     rows.names = _names(names)
     if len(rows.names) != rows.n:  # pragma: no cover
         return None
@@ -315,10 +350,6 @@ def _scan_items(src: bytes, name: str, k: int, start: int, end: int) -> Rows | N
         if got is not None:
             rows.rotate[o.decode("ascii")] = got
     return rows
-
-
-def _present(col: tuple[bytes, ...]) -> np.ndarray:
-    return np.fromiter(map(len, col), dtype=np.int64, count=len(col)) > 0
 
 
 def _names(names: list[bytes]) -> list[str]:

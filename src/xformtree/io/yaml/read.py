@@ -22,9 +22,11 @@ joins a path up the parent chain when asked (a chain d levels deep would hold O(
 characters of paths: ~3·10^10 for 100,000 levels).
 
 Big flat scenes: :func:`load_yaml_scene` first tries :mod:`.columns`, which reads the
-regular TRS items of the top-level ``frames`` list straight into arrays and leaves the rest
-of the document to the YAML loader; the reader takes those rows as whole columns
-(:mod:`.rows`: no record per row when no entry has a ``parent:``). The Scene is the same
+regular TRS items of the top-level ``frames`` list straight into arrays (and its regular
+``ops`` and ``keyframes`` items into op and key tables, :mod:`.column_items`) and leaves
+the rest of the document to the YAML loader; the reader takes those rows as whole columns
+(:mod:`.rows`: no record per row when no entry has a ``parent:``; one record per ops or
+keyframes item, whose ops are made when asked for). The Scene is the same
 either way; anything the reader would refuse there is reported by reading the whole text
 as usual (errors and their locations are the exact reader's).
 
@@ -39,6 +41,7 @@ and :mod:`.findings`.
 from __future__ import annotations
 
 import os
+from itertools import chain
 from pathlib import Path
 from typing import Any
 
@@ -229,6 +232,19 @@ class _Reader(_Rows, _Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Fi
         first_out = np.full(len(defs) + self.n_virtual, -1, dtype=np.int64)
         kids_of: dict[int, list[int]] = {}
         if self.n_virtual:
+            # every root a frame without children (no `parent:` anywhere: no flat ones):
+            # the frames are the roots, whose names the Scene checks unique (a duplicate
+            # is its error, and the whole text's reading then reports it where it is)
+            if all(
+                type(r) is range or not defs[r].kids and defs[r].instance is None for r in roots
+            ):
+                order = np.fromiter(
+                    chain.from_iterable(r if type(r) is range else (r,) for r in roots),
+                    dtype=np.int64,
+                )
+                first_out[order] = np.arange(len(order))
+                self.first_out = first_out
+                return order, np.full(len(order), -1, dtype=np.int64)  # type: ignore[return-value]
             self._check_unique_rows(roots)
             runs = roots
         else:
