@@ -18,6 +18,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -68,26 +69,34 @@ def finals_and_temps(out: Path) -> tuple[list[Path], list[Path]]:
     return [p for p in files if p not in temps], temps
 
 
-def test_sigkill_mid_run_then_skip_existing(tmp_path):
-    src, out = tmp_path / "in", tmp_path / "out"
-    inputs = make_inputs(src)
+def start_until(src: Path, out: Path, outputs: int, stderr: Any) -> subprocess.Popen:
+    """``-j 2`` batch in its own process group, returned once ``outputs`` outputs exist
+    (or it ended, or a minute passed)."""
     proc = subprocess.Popen(
         batch_cmd(src, out, "-j", "2"),
         stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
+        stderr=stderr,
         start_new_session=True,
     )
     deadline = time.monotonic() + 60
     try:
         while time.monotonic() < deadline and proc.poll() is None:
-            finals, _ = finals_and_temps(out) if out.exists() else ([], [])
-            if len(finals) >= 4:
+            if out.exists() and len(finals_and_temps(out)[0]) >= outputs:
                 break
             time.sleep(0.01)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait(timeout=30)
+    except BaseException:
+        os.killpg(proc.pid, signal.SIGKILL)
+        raise
+    return proc
+
+
+def test_sigkill_mid_run_then_skip_existing(tmp_path):
+    src, out = tmp_path / "in", tmp_path / "out"
+    inputs = make_inputs(src)
+    proc = start_until(src, out, 4, subprocess.PIPE)
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
     assert proc.returncode == -signal.SIGKILL, (
         f"the batch ended before it was killed (exit {proc.returncode}): make it longer; "
         f"{proc.stderr.read().decode() if proc.stderr else ''}"
@@ -167,18 +176,8 @@ def test_workers_end_when_the_parent_alone_is_killed(tmp_path):
     leave is complete outputs and hidden temporaries only."""
     src, out = tmp_path / "in", tmp_path / "out"
     inputs = make_inputs(src)
-    proc = subprocess.Popen(
-        batch_cmd(src, out, "-j", "2"),
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,
-    )
+    proc = start_until(src, out, 2, subprocess.DEVNULL)
     try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and proc.poll() is None:
-            if out.exists() and len(finals_and_temps(out)[0]) >= 2:
-                break
-            time.sleep(0.01)
         assert proc.poll() is None, "the batch ended before it was killed: make it longer"
         proc.kill()
         proc.wait(timeout=30)

@@ -30,8 +30,9 @@ class RowsDeclined(Exception):
     """The columns cannot say what the whole text would (the caller reads it all)."""
 
 
-class _RowDef(_Def):
-    """A regular item's record: what every row has in common is fixed here."""
+class _TopDef(_Def):
+    """The record of a top-level ``frames`` item read as columns: what every such item
+    has in common is fixed here."""
 
     __slots__ = ()
     up = -1
@@ -40,6 +41,12 @@ class _RowDef(_Def):
     top = True
     instance = None
     kids: tuple[int, ...] = ()
+
+
+class _RowDef(_TopDef):
+    """A regular item's record."""
+
+    __slots__ = ()
     form = "trs"
     ops = None
     track = None
@@ -281,17 +288,11 @@ def _segments(kinds: np.ndarray, runs: list[tuple[int, int]]) -> list[tuple[int,
     )
 
 
-class _OpsDef(_Def):
+class _OpsDef(_TopDef):
     """An ops item read as columns: its ops are made when asked for (see
     :meth:`~.column_items._OpsTable.ops_of`)."""
 
     __slots__ = ("_table", "_j")
-    up = -1
-    base = ("frames",)
-    proto = None
-    top = True
-    instance = None
-    kids: tuple[int, ...] = ()
     form = "ops"
     track = None
     sample = -1
@@ -303,16 +304,10 @@ class _OpsDef(_Def):
         return table.ops_of(self._j, locator, ("frames", self.idx, "ops"))  # type: ignore[no-any-return]
 
 
-class _KeysDef(_Def):
+class _KeysDef(_TopDef):
     """A keyframes item read as columns."""
 
     __slots__ = ()
-    up = -1
-    base = ("frames",)
-    proto = None
-    top = True
-    instance = None
-    kids: tuple[int, ...] = ()
     form = "keyframes"
     ops = None
 
@@ -340,14 +335,7 @@ class _ItemDefs:
 
     def ops(self, j: int) -> int:
         """The def of ops item ``j`` (appended to the reader's)."""
-        names, index, refs, meshes = self.o
-        rec = _OpsDef.__new__(_OpsDef)
-        rec.name = names[j]
-        rec.idx = index[j]
-        rec.ref = refs.get(j) if refs else None
-        rec.mesh = meshes.get(j) if meshes else None
-        rec.fp = -1
-        rec.flat = None
+        rec = _new_def(_OpsDef, self.o, j)
         rec._table = self.table_of_ops  # not self: no reference cycle through the defs
         rec._j = j
         defs = self.defs
@@ -359,14 +347,7 @@ class _ItemDefs:
     def keys(self, j: int) -> int:
         """The def of keyframes item ``j``; its keys are samples reserved after the rows'
         (their numbers: :meth:`_Rows._key_columns`)."""
-        names, index, refs, meshes = self.k
-        rec = _KeysDef.__new__(_KeysDef)
-        rec.name = names[j]
-        rec.idx = index[j]
-        rec.ref = refs.get(j) if refs else None
-        rec.mesh = meshes.get(j) if meshes else None
-        rec.fp = -1
-        rec.flat = None
+        rec = _new_def(_KeysDef, self.k, j)
         defs = self.defs
         d = len(defs)
         defs.append(rec)
@@ -377,6 +358,19 @@ class _ItemDefs:
         rec.mask = mask = self.kmask[j]
         rec.track = (b - a, self.times[a:b], mask, self.interpolation)
         return d
+
+
+def _new_def(cls: type[_TopDef], columns: tuple[Any, ...], j: int) -> Any:
+    """Item ``j``'s def of class ``cls`` from its kind's (names, index, refs, meshes)."""
+    names, index, refs, meshes = columns
+    rec = cls.__new__(cls)
+    rec.name = names[j]
+    rec.idx = index[j]
+    rec.ref = refs.get(j) if refs else None
+    rec.mesh = meshes.get(j) if meshes else None
+    rec.fp = -1
+    rec.flat = None
+    return rec
 
 
 def _names(names: list[bytes]) -> list[str]:
