@@ -20,11 +20,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from test_yaml_columns import _error, _num, _regular, _tail, _vec, assert_same_scene, exact_scene
+from test_yaml_columns import (
+    _num,
+    _regular,
+    _tail,
+    _vec,
+    assert_same_error,
+    assert_same_scene,
+    exact_scene,
+    write,
+)
 from xformtree.io.yaml import columns
 from xformtree.io.yaml.column_items import Items
 from xformtree.io.yaml.parser import YamlDoc, read_source
-from xformtree.io.yaml.read import _read, load_yaml_scene
+from xformtree.io.yaml.read import _read
 from xformtree.scene.check import check_loaded
 from xformtree.transform.ops import ROTATE_ORDERS
 
@@ -208,12 +217,6 @@ def _all_ops(ops) -> list[tuple]:
     return out
 
 
-def write(tmp_path: Path, text: str) -> Path:
-    p = tmp_path / "big.yaml"
-    p.write_text(text, encoding="utf-8")
-    return p
-
-
 def _taken(p: Path) -> Items:
     rows = columns.scan(p.read_bytes(), str(p))
     assert rows is not None and rows.items is not None
@@ -316,10 +319,7 @@ ERRORS = [
 
 @pytest.mark.parametrize("old,new", ERRORS)
 def test_errors_are_the_loaders(tmp_path, old, new):
-    text = scene_text(2)
-    at = text.index(old, len(text) // 2)
-    p = write(tmp_path, text[:at] + new + text[at + len(old) :])
-    assert _error(lambda: load_yaml_scene(p)) == _error(lambda: exact_scene(p))
+    assert_same_error(tmp_path, scene_text(2), old, new)
 
 
 @pytest.mark.parametrize(
@@ -336,7 +336,4 @@ def test_errors_are_the_loaders(tmp_path, old, new):
 )
 @pytest.mark.filterwarnings("ignore:overflow encountered in matmul")  # the loader's product
 def test_refused_items_are_the_loaders_errors(tmp_path, item):
-    text = scene_text(3)
-    at = text.index("  - name: ", len(text) // 2)
-    p = write(tmp_path, text[:at] + item + text[at:])
-    assert _error(lambda: load_yaml_scene(p)) == _error(lambda: exact_scene(p))
+    assert_same_error(tmp_path, scene_text(3), "  - name: ", item + "  - name: ")

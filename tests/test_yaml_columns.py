@@ -203,6 +203,14 @@ def _error(fn) -> tuple[str, int | None, int | None]:
     return (e.value.message, e.value.line, e.value.col)
 
 
+def assert_same_error(tmp_path: Path, text: str, old: str, new: str) -> None:
+    """``old`` replaced by ``new`` once, in the second half of ``text``: the reader's error
+    (message, line, column) is the exact reader's."""
+    at = text.index(old, len(text) // 2)
+    p = write(tmp_path, text[:at] + new + text[at + len(old) :])
+    assert _error(lambda: load_yaml_scene(p)) == _error(lambda: exact_scene(p))
+
+
 MUTATIONS = [
     ("    translate: [", "    translate: [1e999, "),  # not finite
     ("    translate: [", "    translate: [" + "9" * 400 + ", "),  # an int too large
@@ -219,10 +227,7 @@ MUTATIONS = [
 
 @pytest.mark.parametrize("old,new", MUTATIONS)
 def test_errors_are_the_exact_readers(tmp_path, old, new):
-    text = scene_text(1)
-    at = text.index(old, len(text) // 2)
-    p = write(tmp_path, text[:at] + new + text[at + len(old) :])
-    assert _error(lambda: load_yaml_scene(p)) == _error(lambda: exact_scene(p))
+    assert_same_error(tmp_path, scene_text(1), old, new)
 
 
 def test_zero_quaternion_in_a_row(tmp_path):
