@@ -47,6 +47,7 @@ __all__ = [
     "euler_quat_about_xyz",
     "trs_matrices",
     "trs_ops",
+    "value_matrices",
 ]
 
 Array = NDArray[np.float64]
@@ -215,23 +216,35 @@ def _rotation_4x4(q: Array) -> Array:
     return out
 
 
+def value_matrices(kind: str, values: Array) -> Array:
+    """(n, 4, 4) matrices of n ops of one numeric kind from their values, not inverted:
+    ``translate`` and ``scale`` (n, 3) (a scale also (n, 1): uniform), ``rotate_x|y|z``
+    (n,) degrees, ``rotate_xyz`` … ``rotate_zyx`` (n, 3) degrees about X, Y, Z."""
+    if kind == "translate":
+        return affine.translate(values)
+    if kind == "scale":
+        return affine.scale(values)
+    if kind in ("rotate_x", "rotate_y", "rotate_z"):
+        return getattr(affine, kind)(values, degrees=True)  # type: ignore[no-any-return]
+    return _rotation_4x4(euler_quat_about_xyz(values, kind[7:]))
+
+
 def _forward_matrices(kind: str, ops: Sequence[Op]) -> Array:
     """(n, 4, 4) matrices of n leaf ops of one kind, not inverted."""
     if kind == "translate":
-        return affine.translate(_numbers(ops, (3,), "3 numbers"))
+        return value_matrices(kind, _numbers(ops, (3,), "3 numbers"))
     if kind == "scale":
         if all(np.ndim(op.value) == 0 for op in ops):
-            return affine.scale(_numbers(ops, (), "one number or 3 numbers")[:, None])
+            return value_matrices(kind, _numbers(ops, (), "one number or 3 numbers")[:, None])
         uniform = [
             op if np.ndim(op.value) else Op(kind, (op.value,) * 3, source=op.source) for op in ops
         ]
-        return affine.scale(_numbers(uniform, (3,), "one number or 3 numbers"))
+        return value_matrices(kind, _numbers(uniform, (3,), "one number or 3 numbers"))
     if kind in ("rotate_x", "rotate_y", "rotate_z"):
-        angles = _numbers(ops, (), "one angle in degrees")
-        return getattr(affine, kind)(angles, degrees=True)  # type: ignore[no-any-return]
+        return value_matrices(kind, _numbers(ops, (), "one angle in degrees"))
     if kind.startswith("rotate_"):
         angles = _numbers(ops, (3,), "3 angles in degrees (about X, Y, Z)")
-        return _rotation_4x4(euler_quat_about_xyz(angles, kind[7:]))
+        return value_matrices(kind, angles)
     if kind == "euler":
         seqs = [parse_seq(s) for s in _field(ops, "seq", kind)]
         angles = _numbers(_subvalues(ops, "angles"), (3,), "3 angles in degrees")

@@ -34,15 +34,18 @@ from typing import Any
 
 import numpy as np
 
-from ...transform import affine
-from ...transform.ops import ROTATE_ORDERS, Op, euler_quat_about_xyz
+from ...transform.ops import ROTATE_ORDERS, Op, value_matrices
 from .records import _Where
 
 __all__ = ["Items"]
 
+#: A YAML 1.2 core decimal (int or float; no .inf/.nan, no 0x), as :mod:`.columns` reads.
 _NUM = rb"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
 _VEC = rb"\[[^\]\n]+\]"
+#: The rest of a line: spaces, a comment after a space.
 _TAIL = rb"[ ]*(?:(?<=[ ])#[ -~]*)?\n"
+#: Blank and comment lines after an item; possessive, so the end-of-item check sees the
+#: next line with content.
 _BLANKS = rb"(?:[ ]*(?:#[ -~]*)?\n)*+"
 _KIND = rb"translate|rotate_[xyz]|scale|" + b"|".join(
     b"rotate_" + o.encode() for o in ROTATE_ORDERS
@@ -325,20 +328,10 @@ class _OpsTable:
 
 
 def _leaf(kind: str, v: np.ndarray) -> np.ndarray:
-    """(m, 4, 4) matrices of m leaf ops of one kind (``ops._forward_matrices``'s)."""
-    if kind == "translate":
-        return affine.translate(v)
-    if kind == "scale":
-        return affine.scale(v)
+    """(m, 4, 4) matrices of m leaf ops of one kind (``v``: (m, 3), numbers in column 0)."""
     if kind in ("rotate_x", "rotate_y", "rotate_z"):
-        return getattr(affine, kind)(v[:, 0].copy(), degrees=True)  # type: ignore[no-any-return]
-    from ...rotation.matrix import matrix_from_quat
-
-    q = euler_quat_about_xyz(v, kind[7:])
-    out = np.zeros((len(q), 4, 4))
-    out[:, :3, :3] = matrix_from_quat(q)
-    out[:, 3, 3] = 1.0
-    return out
+        return value_matrices(kind, v[:, 0].copy())
+    return value_matrices(kind, v)
 
 
 class _KeysTable:

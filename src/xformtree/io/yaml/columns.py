@@ -46,7 +46,7 @@ import numpy as np
 
 from ...errors import XformtreeError
 from ...transform.ops import ROTATE_ORDERS
-from .column_items import Items, NotItems, _columns, _present
+from .column_items import _BLANKS, _NUM, _TAIL, Items, NotItems, _columns, _present
 from .core_schema import resolve_plain
 from .parser import FAST_MIN_BYTES, load_yaml
 
@@ -62,7 +62,6 @@ _WORDS = rb"(?:null|Null|NULL|true|True|TRUE|false|False|FALSE)[ \n]"
 _ID = rb"[A-Za-z_][A-Za-z0-9_]*"
 _NAME = rb'"' + _ID + rb'"|\'' + _ID + rb"'|(?!" + _WORDS + rb")" + _ID
 _REF = rb"(?!" + _WORDS + rb")/?" + _ID + rb"(?:/" + _ID + rb")*"
-_NUM = rb"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
 #: A flow sequence, its numbers checked per column afterwards (see :class:`_Gather`); not
 #: empty (``[]`` is an empty list: the reader's error, not an absent key).
 _VEC = rb"\[([^\]\n]+)\]"
@@ -71,11 +70,6 @@ _ORDERS = [o.encode() for o in ROTATE_ORDERS]
 #: rotate_order as written -> its index in _ORDERS (none written: xyz)
 _ORDER_CODE = {o: i for i, o in enumerate(_ORDERS)} | {b"": _ORDERS.index(b"xyz")}
 _MESH = rb"[A-Za-z0-9_./][A-Za-z0-9_./-]*"
-#: The rest of a line: spaces, a comment after a space.
-_TAIL = rb"[ ]*(?:(?<=[ ])#[ -~]*)?\n"
-#: Blank and comment lines after an item; possessive, so the end-of-item check below
-#: sees the next line with content.
-_BLANKS = rb"(?:[ ]*(?:#[ -~]*)?\n)*+"
 
 #: Group numbers in the item pattern.
 NAME, PARENT, T, R, ORDER, Q, SV, SN, P, MESH, OTHER = range(11)
