@@ -194,6 +194,9 @@ class _Pool:
         self.slots.append(slot)
         return slot
 
+    def _queue_of(self, task: FileTask) -> deque[FileTask]:
+        return self.heavy if _modules_of(task) else self.light
+
     def feed(self, slot: _Slot, size: int | None = None) -> None:
         """Give an idle worker its next chunk (or tell it to stop). A worker forked
         before the heavy readers were imported takes light tasks only: when none is
@@ -265,7 +268,7 @@ class _Pool:
                 task = dataclasses.replace(task, overwrite=True, skip_existing=False)
             back.append(task)
         for task in reversed(back):
-            (self.heavy if _modules_of(task) else self.light).appendleft(task)
+            self._queue_of(task).appendleft(task)
         if (self.light or self.heavy) and len(self.slots) < self.size:
             self.feed(self.start())
 
@@ -284,7 +287,7 @@ class _Pool:
         from multiprocessing.connection import wait
 
         for task in tasks:
-            (self.heavy if _modules_of(task) else self.light).append(task)
+            self._queue_of(task).append(task)
         workers = min(self.size, len(tasks))
         early = 0
         if self.light and self.heavy and workers > 1:
