@@ -192,9 +192,8 @@ def test_an_instancer_usd_cannot_use_has_no_instances_and_a_warning(tmp_path: Pa
 # --- value clips ----------------------------------------------------------------------------
 
 
-def test_ops_animated_by_value_clips_follow_the_clips(tmp_path: Path) -> None:
-    """With a manifest, the clip layer is not among the stage's layers until a value is
-    read from it; the world matrices at numeric times still equal XformCache's."""
+def _clip_stage(tmp_path: Path) -> Path:
+    """/W translated by a value clip (with a manifest), /W/Child static under it."""
     (tmp_path / "clip.usda").write_text(
         "#usda 1.0\n"
         'def Xform "W"\n{\n'
@@ -224,6 +223,13 @@ def test_ops_animated_by_value_clips_follow_the_clips(tmp_path: Path) -> None:
         '        uniform token[] xformOpOrder = ["xformOp:translate"]\n'
         "    }\n}\n"
     )
+    return root
+
+
+def test_ops_animated_by_value_clips_follow_the_clips(tmp_path: Path) -> None:
+    """With a manifest, the clip layer is not among the stage's layers until a value is
+    read from it; the world matrices at numeric times still equal XformCache's."""
+    root = _clip_stage(tmp_path)
     from xformtree import load
 
     scene = load(root)
@@ -237,6 +243,29 @@ def test_ops_animated_by_value_clips_follow_the_clips(tmp_path: Path) -> None:
         got = scene.world(t)[[scene.index("/W"), scene.index("/W/Child")]]
         np.testing.assert_allclose(got, np.array(want), atol=1e-12, err_msg=f"time {t}")
     assert np.array(want)[0][0, 3] == 10.0  # the clip moves /W: the test can fail
+
+
+def test_prims_animated_by_value_clips_are_animated_before_any_time_query(tmp_path, monkeypatch):
+    """On a fresh load (no value read yet, so the clip layer is not a used layer), /W is
+    animated as pxr says, and check's screen finds what the op-by-op check finds: /W's
+    translate has no default value."""
+    from xformtree import load
+    from xformtree.io.usd.read import UsdScene
+    from xformtree.scene.check import check_scene
+
+    root = _clip_stage(tmp_path)
+    screened = check_scene(root)  # first: nothing has read the clip yet
+    animated = {f.path: f.animated for f in load(root).frames}
+    with monkeypatch.context() as m:
+        m.setattr(UsdScene, "op_table", lambda self, time=None: None)
+        every = check_scene(root)
+    assert screened == every
+    stage = Usd.Stage.Open(str(root))
+    want = {p: bool(UsdGeom.Xformable(stage.GetPrimAtPath(p)).GetTimeSamples())
+            for p in ("/W", "/W/Child")}  # fmt: skip
+    assert want == {"/W": True, "/W/Child": False}
+    assert animated == want
+    assert any(f.code == "no-default-value" and f.frame == "/W" for f in every), every
 
 
 def test_instances_whose_count_changes_fail_alone_at_that_time(tmp_path: Path) -> None:

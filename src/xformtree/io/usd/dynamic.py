@@ -84,6 +84,13 @@ class UsdDynamic:
         #: instancer frame -> why its instances have no matrices at the last time asked
         self.instance_errors: dict[int, str] = {}
 
+    def varying(self) -> NDArray[np.int64]:
+        """The frames whose xformOps have time samples (in a layer or through value
+        clips), found once."""
+        if self.index is None:
+            self.index = self._find()
+        return self.index
+
     def _find(self) -> NDArray[np.int64]:
         from pxr import UsdGeom
 
@@ -135,9 +142,7 @@ class UsdDynamic:
         from pxr import Usd, UsdGeom
 
         with diagnostics(self.file):
-            if self.index is None:
-                self.index = self._find()
-            idx = self.index
+            idx = self.varying()
             if len(idx) == 0:
                 return self._instances(time, idx, np.empty((0, 4, 4)))
             cache = UsdGeom.XformCache(Usd.TimeCode(time))

@@ -125,9 +125,9 @@ def usd_op_table(scene: UsdScene, time: float | None) -> OpTable:
     instances = [i for i, p in enumerate(prims) if p is None]
     if instances:
         table.add("matrix", instances, scene._static[instances])
-    if any(layer.ListAllTimeSamples() for layer in scene.stage.GetUsedLayers()):
-        sampled = [i for i in np.flatnonzero(scene._xformable).tolist() if scene._animated(i)]
-        table.mark("warned", sampled)  # time-sampled transforms, ops without a default
+    sampled = scene._usd_dynamic.varying()
+    if len(sampled):  # time-sampled transforms (value clips too), ops without a default
+        table.mark("warned", sampled.tolist())
     return table
 
 

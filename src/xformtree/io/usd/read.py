@@ -208,16 +208,11 @@ class UsdScene(Scene):
             return read_ops(self._prims[index], time)
 
     def _animated(self, index: int) -> bool:
-        """Whether prim ``index``'s xformOps have time samples (all prims found at once,
-        only when a layer of the stage has time samples at all)."""
+        """Whether prim ``index``'s xformOps have time samples (in a layer or through value
+        clips: :meth:`UsdDynamic.varying`, all prims found at once)."""
         if self._sampled is None:
-            from pxr import UsdGeom
-
             sampled = np.zeros(len(self), dtype=bool)
-            if any(layer.ListAllTimeSamples() for layer in self.stage.GetUsedLayers()):
-                xf = UsdGeom.Xformable
-                for i in np.flatnonzero(self._xformable).tolist():
-                    sampled[i] = bool(xf(self._prims[i]).GetTimeSamples())
+            sampled[self._usd_dynamic.varying()] = True
             self._sampled = sampled
         return bool(self._sampled[index])
 
