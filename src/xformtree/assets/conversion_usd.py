@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import XformtreeError
+import numpy as np
 
 __all__ = ["usd_features"]
 
@@ -22,9 +22,9 @@ def usd_features(path: Path) -> dict[str, str]:
     """Feature code -> detail for the stage at ``path`` (see :mod:`.conversion`)."""
     from pxr import Usd, UsdGeom, UsdShade
 
-    stage = Usd.Stage.Open(str(path))
-    if stage is None:
-        raise XformtreeError("cannot open this USD stage", file=str(path))
+    from .usd_root import open_stage
+
+    stage = open_stage(path)
     tally: dict[str, list[str]] = {}
 
     def add(code: str, prim: Usd.Prim) -> None:
@@ -97,7 +97,7 @@ def _mesh(prim, add) -> None:  # noqa: ANN001
     if set(names) - _PRIMVARS_READ - set(uv_sets):
         add("primvars", prim)
     counts = mesh.GetFaceVertexCountsAttr().Get()
-    if counts is not None and any(c != 3 for c in counts):
+    if counts is not None and bool((np.asarray(counts) != 3).any()):
         add("polygons", prim)
     scheme = mesh.GetSubdivisionSchemeAttr()
     if scheme.HasAuthoredValue() and scheme.Get() != "none":

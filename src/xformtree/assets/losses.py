@@ -14,7 +14,12 @@ from pathlib import Path
 
 from ..errors import XformtreeError
 
-__all__ = ["EditResult", "Loss", "LossLog", "raise_if_strict"]
+__all__ = ["ROOT_REFUSED", "EditResult", "Loss", "LossLog", "raise_if_strict"]
+
+#: Why a file that is not glTF or USD has no root mode (only its geometry can be baked).
+ROOT_REFUSED = (
+    "root mode keeps a glTF or USD file's hierarchy in the same format: this file can only be baked"
+)
 
 
 @dataclass(frozen=True)

@@ -13,17 +13,10 @@ import numpy as np
 
 from ..errors import XformtreeError
 from ..io import atomic
-from .losses import LossLog, raise_if_strict
+from .losses import ROOT_REFUSED, LossLog, raise_if_strict
 from .mesh_text import Edit
 
-__all__ = ["MESH_EXTENSIONS", "mesh_edit"]
-
-#: Mesh file extensions edited in place (lowercase, with the dot).
-MESH_EXTENSIONS = (".obj", ".ply", ".stl", ".off")
-
-ROOT_REFUSED = (
-    "root mode keeps a glTF or USD file's hierarchy in the same format: this file can only be baked"
-)
+__all__ = ["mesh_edit"]
 
 
 def mesh_edit(

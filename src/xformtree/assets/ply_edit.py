@@ -61,7 +61,6 @@ class PlyHeader:
     encoding: str  # ascii, binary_little_endian, binary_big_endian
     elements: list[PlyElement]
     size: int  # bytes up to and including the end_header line
-    comments: list[str] = field(default_factory=list)
 
 
 def read_header(data: bytes, path: str) -> PlyHeader:
@@ -75,15 +74,12 @@ def read_header(data: bytes, path: str) -> PlyHeader:
     size = len(data) if nl < 0 else nl + 1
     encoding = ""
     elements: list[PlyElement] = []
-    comments: list[str] = []
     for n, line in enumerate(data[:end].split(b"\n")[1:], start=2):
         t = line.split()
-        if not t or t[0] in (b"obj_info",):
+        if not t or t[0] in (b"obj_info", b"comment"):  # kept as they are: the header is copied
             continue
         bad = XformtreeError(f"bad PLY header line {line.strip()!r}", file=path, line=n)
-        if t[0] == b"comment":
-            comments.append(line.decode("utf-8", "replace"))
-        elif t[0] == b"format" and len(t) >= 2:
+        if t[0] == b"format" and len(t) >= 2:
             encoding = t[1].decode()
             if encoding not in ("ascii", "binary_little_endian", "binary_big_endian"):
                 raise XformtreeError(f"unknown PLY format {encoding!r}", file=path, line=n)
@@ -100,7 +96,7 @@ def read_header(data: bytes, path: str) -> PlyHeader:
             raise bad
     if not encoding:
         raise XformtreeError("the PLY header has no format line", file=path)
-    return PlyHeader(encoding, elements, size, comments)
+    return PlyHeader(encoding, elements, size)
 
 
 # ------------------------------------------------------------------------------- binary

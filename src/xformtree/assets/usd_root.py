@@ -32,7 +32,15 @@ from ..errors import XformtreeError
 from ..io import atomic
 from .losses import LossLog, raise_if_strict
 
-__all__ = ["OP_NAME", "RESET", "edit_targets", "gf_from_matrix", "matrix_from_gf", "usd_edit"]
+__all__ = [
+    "OP_NAME",
+    "RESET",
+    "edit_targets",
+    "gf_from_matrix",
+    "matrix_from_gf",
+    "open_stage",
+    "usd_edit",
+]
 
 Array = NDArray[np.float64]
 OP_NAME = "xformOp:transform:xformtree"
@@ -52,7 +60,9 @@ def matrix_from_gf(g: Any) -> Array:
     return np.array(g, dtype=np.float64).T
 
 
-def _open_stage(src: Path) -> Any:
+def open_stage(src: Path) -> Any:
+    """The stage at ``src`` (XformtreeError if USD cannot open it or a layer's time rate
+    is <= 0)."""
     from pxr import Tf, Usd
 
     from ..io.usd.layers import stage_layers
@@ -195,7 +205,7 @@ def usd_edit(
     nothing is written. Mesh counts go to ``log.counts``."""
     from pxr import Sdf, Usd, UsdGeom, UsdUtils
 
-    stage = _open_stage(src)
+    stage = open_stage(src)
     if mode == "bake":
         from .usd_bake import check_bakeable, usd_bake_edit
 

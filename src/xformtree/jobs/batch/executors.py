@@ -16,10 +16,6 @@ __all__ = ["DASK_INSTALL", "run_batch"]
 Progress = Callable[[FileResult, int, int], None]
 
 
-def _crashed(task: FileTask, why: str) -> FileResult:
-    return FileResult(task.index, task.input, task.output, "failed", error=f"{task.input}: {why}")
-
-
 def _run_local(
     tasks: Sequence[FileTask], jobs: int, report: Progress, timeout: float | None
 ) -> list[FileResult]:
@@ -69,7 +65,7 @@ def _run_dask(tasks: Sequence[FileTask], scheduler: str, report: Progress) -> li
             try:
                 r = fut.result()
             except Exception as e:  # a worker died or could not run the task
-                r = _crashed(task, f"Dask task failed: {type(e).__name__}: {e}")
+                r = FileResult.failed(task, f"Dask task failed: {type(e).__name__}: {e}")
             done[task.index] = r
             report(r, len(done), len(tasks))
     finally:

@@ -51,11 +51,7 @@ _RETRIES = 2  # a file is tried again this often when its worker dies between fi
 
 def timed_out(task: FileTask, seconds: float) -> FileResult:
     """The failed result of a file that ran longer than ``seconds``."""
-    return _failed(task, f"timed out after {seconds:g} s")
-
-
-def _failed(task: FileTask, why: str) -> FileResult:
-    return FileResult(task.index, task.input, task.output, "failed", error=f"{task.input}: {why}")
+    return FileResult.failed(task, f"timed out after {seconds:g} s")
 
 
 def _modules_of(task: FileTask) -> tuple[str, ...]:
@@ -262,7 +258,7 @@ class _Pool:
             if slot.current is None:  # died between files: none of them is to blame
                 self.tries[index] = self.tries.get(index, 0) + 1
                 if self.tries[index] > _RETRIES:
-                    self.record(_failed(task, CRASHED))
+                    self.record(FileResult.failed(task, CRASHED))
                     continue
             if not task.output_existed:  # a group cut mid-commit may have renamed it
                 task = dataclasses.replace(task, overwrite=True, skip_existing=False)
@@ -289,16 +285,18 @@ class _Pool:
         for task in tasks:
             self._queue_of(task).append(task)
         workers = min(self.size, len(tasks))
-        early = 0
-        if self.light and self.heavy and workers > 1:
+        early = 0  # only forks inherit what this process imports
+        fork = self.ctx.get_start_method() == "fork"
+        if fork and self.light and self.heavy and workers > 1:
             early = min(workers - 1, math.ceil(workers * len(self.light) / len(tasks)))
         # The first workers start on light tasks while this process imports the heavy
         # readers, which the others inherit: their first chunk covers that import.
         preload(())
         for _ in range(early):
             self.feed(self.start(), size=max(1, len(self.light) // (2 * early)))
-        with _sigint_held() if early else contextlib.nullcontext():
-            preload(self.heavy)
+        if fork:
+            with _sigint_held() if early else contextlib.nullcontext():
+                preload(self.heavy)
         self.loaded = True
         for _ in range(workers - early):
             self.feed(self.start())
@@ -308,7 +306,7 @@ class _Pool:
             for slot in list(self.slots):
                 if slot in self.slots and (slot.conn in ready or slot.process.sentinel in ready):
                     if not self.events(slot) and slot in self.slots:
-                        self.replace(slot, lambda t: _failed(t, CRASHED))
+                        self.replace(slot, lambda t: FileResult.failed(t, CRASHED))
             for slot in self.overdue(time.monotonic()):
                 self.replace(slot, lambda t: timed_out(t, self.timeout or 0.0))
 

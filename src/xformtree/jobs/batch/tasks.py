@@ -57,6 +57,11 @@ class FileResult:
     def to_json(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
+    @classmethod
+    def failed(cls, task: FileTask, why: str) -> FileResult:
+        """The failed result of ``task``: ``why``, after the input path."""
+        return cls(task.index, task.input, task.output, "failed", error=f"{task.input}: {why}")
+
 
 @dataclass
 class BatchPlan:

@@ -8,6 +8,7 @@ import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from ...assets.losses import ROOT_REFUSED
 from ...errors import XformtreeError
 from ...io import atomic, outputs
 from .plan import not_regular
@@ -98,11 +99,7 @@ def _process(
                 _edit_whole(task, out, overwrite, deferred, made, result)
                 return result
             if task.mode == "root":
-                raise XformtreeError(
-                    "root mode keeps a glTF or USD file's hierarchy in the same format: "
-                    "this file can only be baked",
-                    file=task.input,
-                )
+                raise XformtreeError(ROOT_REFUSED, file=task.input)
             asset = read_mesh_file(task.input)
             lost = conversion_warnings(task.input, task.fmt, task.strict, asset)  # --to
             m = task.transform.matrix(asset.bounds if task.transform.needs_bounds else None)
@@ -215,11 +212,7 @@ def plan_whole(task: FileTask, result: FileResult) -> None:
 
     try:
         if not edits_whole(task):
-            raise XformtreeError(
-                "root mode keeps a glTF or USD file's hierarchy in the same format: "
-                "this file can only be baked",
-                file=task.input,
-            )
+            raise XformtreeError(ROOT_REFUSED, file=task.input)
         metrics, only = _metrics(task, result)
         t = task.transform
         if t.needs_bounds:
