@@ -18,7 +18,7 @@ if TYPE_CHECKING:
     from ...transform.ops import Op
     from .read import UsdScene
 
-__all__ = ["UsdFrame", "UsdPrimMeshSource", "op_order_warnings", "prim_meshes"]
+__all__ = ["UNIT_TOL", "UsdFrame", "UsdPrimMeshSource", "op_order_warnings", "prim_meshes"]
 
 _PASS = "not xformable in USD, passes its parent's transform through"
 
@@ -192,7 +192,7 @@ class UsdFrame(Frame):
 
 #: |‖q‖ − 1| above which an authored ``orient`` counts as non-unit, by precision (half
 #: has 11 significant bits).
-_UNIT_TOL = {"half": 2e-3, "float": 1e-6, "double": 1e-9}
+UNIT_TOL = {"half": 2e-3, "float": 1e-6, "double": 1e-9}
 
 
 def op_order_warnings(frame: Any) -> list[tuple[str, str, str]]:
@@ -262,7 +262,7 @@ def op_order_warnings(frame: Any) -> list[tuple[str, str, str]]:
             )
         if op.op_type == "orient" and op.authored is not None:
             norm = float(np.linalg.norm(np.asarray(op.authored, dtype=np.float64)))
-            if abs(norm - 1.0) > _UNIT_TOL.get(op.precision, 1e-9):
+            if abs(norm - 1.0) > UNIT_TOL.get(op.precision, 1e-9):
                 out.append(
                     (
                         "warning",

@@ -112,9 +112,11 @@ def _prototype_meshes(
         if is_instancer:
             walk.PruneChildren()  # its prototypes below it are drawn through it
             mats, protos = instance_locals(prim, time, source)
+            walked: dict[str, list[Mesh]] = {}  # each prototype walked once
             for m, proto in zip(mats, protos, strict=True):
-                for mesh in _prototype_meshes(stage, proto, source, time, depth + 1):
-                    out.append(bake(mesh, rel @ m))
+                if proto not in walked:
+                    walked[proto] = _prototype_meshes(stage, proto, source, time, depth + 1)
+                out += [bake(mesh, rel @ m) for mesh in walked[proto]]
             continue
         meshes = prim_meshes(prim, source, time)
         identity = np.array_equal(rel, np.eye(4))

@@ -19,6 +19,7 @@ import numpy as np
 from ...errors import XformtreeError
 from ...scene.check import GIMBAL_DEG
 from ...scene.op_table import OpTable
+from .frames import UNIT_TOL
 from .layout import from_gf
 from .ops import INVERT, KIND, RESET
 
@@ -29,7 +30,7 @@ __all__ = ["usd_op_table"]
 
 #: |‖q‖ − 1| above which an authored ``orient`` is non-unit (frames.py's, by value type;
 #: a little tighter, so the screen flags a superset).
-_UNIT_TOL = {"Quath": 2e-3 * 0.999, "Quatf": 1e-6 * 0.999, "Quatd": 1e-9 * 0.999}
+_UNIT_TOL = {f"Quat{p[0]}": tol * 0.999 for p, tol in UNIT_TOL.items()}
 
 
 class _Order:
