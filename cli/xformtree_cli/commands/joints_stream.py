@@ -125,7 +125,6 @@ def stream_poses(
         raise XformtreeError("a joint is named twice in the header", file=_STDIN, line=header_line)
     degrees, strict = not robot_opts["radians"], robot_opts["strict"]
     every = list(range(len(model.joint_names)))
-    to_si = np.where(model.revolute, np.pi / 180.0, 1.0)  # degrees to radians, as deg2rad
     out = _binary_stdout()
     if fmt == "csv":
         head = _format.csv_header(["path", *[f"m{i}{j}" for i in range(4) for j in range(4)]])
@@ -140,7 +139,7 @@ def stream_poses(
             else:
                 q = np.zeros((n, len(model.joint_names)))
                 q[:, cols] = chunk.values
-            q = q * to_si if degrees else q
+            q = model.to_radians(q, True) if degrees else q
             for joint, row in model.outside_limits(q):
                 if strict:
                     out.writelines(_emit(model, links, q[:row], fmt, precision, usd_layout, row0))

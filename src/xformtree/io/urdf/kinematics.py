@@ -212,13 +212,14 @@ class KinematicModel:
     def to_radians(
         self, q: ArrayLike, degrees: bool, columns: Sequence[int] | None = None
     ) -> Array:
-        """(N, k) values of the actuated ``columns`` (default all) in radians / meters."""
-        v = np.array(q, dtype=np.float64)
-        if degrees:
-            cols = np.arange(len(self.joint_names)) if columns is None else np.asarray(columns)
-            rev = self.revolute[cols] if len(cols) else np.zeros(0, bool)
-            v[:, rev] = np.deg2rad(v[:, rev])
-        return v
+        """(N, k) values of the actuated ``columns`` (default all) in radians / meters (a
+        new array; revolute degrees times pi/180, exactly as ``np.deg2rad``)."""
+        if not degrees:
+            return np.array(q, dtype=np.float64)
+        factor = np.where(self.revolute, np.pi / 180.0, 1.0)
+        if columns is not None:
+            factor = factor[np.asarray(columns, dtype=np.int64)]
+        return np.asarray(q, dtype=np.float64) * factor
 
     def outside_limits(self, q: ArrayLike) -> list[tuple[str, int]]:
         """(joint name, first row) for each actuated joint with a value outside its limits
