@@ -10,8 +10,9 @@ __all__ = ["gc_paused", "promote_survivors"]
 
 
 @contextlib.contextmanager
-def gc_paused() -> Iterator[None]:
-    """The cyclic collector off for the block (restored as it was after, also on error).
+def gc_paused(*, promote: bool = False) -> Iterator[None]:
+    """The cyclic collector off for the block (restored as it was after, also on error);
+    ``promote``: :func:`promote_survivors` when the block ends without an error.
 
     Readers build millions of small containers and no reference cycles; left on, the
     collector rescans them over and over (up to a third of a load).
@@ -20,6 +21,8 @@ def gc_paused() -> Iterator[None]:
     gc.disable()
     try:
         yield
+        if promote:
+            promote_survivors()
     finally:
         if enabled:
             gc.enable()

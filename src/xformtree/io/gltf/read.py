@@ -36,7 +36,7 @@ from ...errors import XformtreeError
 from ...scene.model import Finding, Frame, Scene
 from ...scene.op_table import OpTable
 from ...transform.ops import Op, trs_matrices
-from ..gcpause import gc_paused, promote_survivors
+from ..gcpause import gc_paused
 from .animation import AnimationSet, Channel, read_channels
 from .document import GltfDocument, read_document
 from .mesh import GltfMeshSource
@@ -357,10 +357,8 @@ def load_gltf_scene(
 ) -> GltfScene:
     """Read a glTF 2.0 file (.gltf or .glb) as a :class:`GltfScene` (see the module
     docstring). ``scene`` and ``animation`` pick a scene / animation by index or name."""
-    with gc_paused():  # the JSON and the frame lists are many containers and no cycles
-        scene_ = _load(path, scene, animation)
-        promote_survivors()
-    return scene_
+    with gc_paused(promote=True):  # the JSON and the frame lists: many containers, no cycles
+        return _load(path, scene, animation)
 
 
 def _load(path: str | os.PathLike[str], scene: Any, animation: Any) -> GltfScene:

@@ -52,7 +52,7 @@ from ...mesh.sources import FileMeshSource
 from ...scene.model import Frame, Scene, _LazyFrame
 from ...transform.keyframes import Track
 from ...transform.ops import Op
-from ..gcpause import gc_paused, promote_survivors
+from ..gcpause import gc_paused
 from .columns import scan
 from .entries import _Entries
 from .evaluate import _Evaluation
@@ -101,10 +101,8 @@ class _Reader(_Rows, _Entries, _OpLists, _Prototypes, _Parents, _Evaluation, _Fi
             keyed = []
 
         def make_frames() -> list[Frame]:  # on first use of scene.frames
-            with gc_paused():
-                frames = self._frames(def_of.tolist(), parents.tolist(), self._def_ops(), tracks)
-                promote_survivors()
-                return frames
+            with gc_paused(promote=True):
+                return self._frames(def_of.tolist(), parents.tolist(), self._def_ops(), tracks)
 
         names = [rec.name for rec in defs]
         if self.n_virtual:
@@ -376,12 +374,10 @@ def _read(
 ) -> Scene:
     # The load makes millions of small objects and no reference cycles: the cyclic
     # collector would only rescan the parsed document over and over.
-    with gc_paused():
+    with gc_paused(promote=True):
         reader = _Reader(doc, Path(base_dir))
         reader.rows = rows
-        scene = reader.read(drop_data=drop_data)
-        promote_survivors()
-        return scene
+        return reader.read(drop_data=drop_data)
 
 
 def load_yaml_scene(path: str | os.PathLike[str]) -> Scene:
@@ -393,9 +389,8 @@ def load_yaml_scene(path: str | os.PathLike[str]) -> Scene:
     name = os.fspath(path)
     src = read_source(path)
     base = Path(path).parent
-    with gc_paused():
+    with gc_paused(promote=True):
         rows = scan(src, name)
-        promote_survivors()
     if rows is not None:
         data, rows.data = rows.data, None
         doc = YamlDoc(data, name, loader="columns", src=src)
