@@ -11,12 +11,9 @@ not carried, so an input without UVs never reports lost UVs.
 
 from __future__ import annotations
 
-import json
 import os
-import struct
 from pathlib import Path
 
-from ..errors import XformtreeError
 from ..mesh.model import Asset, merge_meshes
 from .losses import Loss, raise_if_strict
 from .ply_edit import PlyElement, PlyHeader, read_header
@@ -344,24 +341,14 @@ def _off(path: Path) -> dict[str, str]:
     return out
 
 
-def _gltf_json(path: Path) -> dict:
-    raw = path.read_bytes()
-    if raw[:4] == b"glTF":
-        size = struct.unpack_from("<I", raw, 12)[0] if len(raw) >= 20 else 0
-        raw = raw[20 : 20 + size]
-    try:
-        doc = json.loads(raw)
-    except ValueError as e:
-        raise XformtreeError(f"cannot read this glTF file ({e})", file=str(path)) from None
-    return doc if isinstance(doc, dict) else {}
-
-
 _PBR_MORE = ("metallicFactor", "roughnessFactor", "metallicRoughnessTexture")
 _MAT_MORE = ("normalTexture", "occlusionTexture", "emissiveTexture", "emissiveFactor", "extensions")
 
 
 def _gltf(path: Path) -> dict[str, str]:
-    doc = _gltf_json(path)
+    from ..io.gltf.document import read_document
+
+    doc = read_document(path).json
     out: dict[str, str] = {}
 
     def items(key: str) -> list:
