@@ -9,13 +9,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .conversion import _count
+
 __all__ = ["usd_features"]
 
 _PRIMVARS_READ = {"st", "normals", "displayColor", "displayOpacity"}
-
-
-def _count(n: int, what: str, plural: str) -> str:
-    return f"{n} {what if n == 1 else plural}"
 
 
 def usd_features(path: Path) -> dict[str, str]:
